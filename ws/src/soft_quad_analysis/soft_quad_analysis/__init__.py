@@ -1,0 +1,1 @@
+"""soft_quad_analysis: rosbag2 recorder for the soft_quad graph and offline analysis (summary, compare, plot, export)."""

@@ -1,0 +1,20 @@
+cmake_minimum_required(VERSION 3.8)
+project(soft_quad_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/LimbCurves.msg"
+  "msg/PmaPressures.msg"
+  "msg/RegulatorVoltages.msg"
+  "msg/GaitCommand.msg"
+  "msg/SupplyFlow.msg"
+  "msg/EnergyState.msg"
+  "msg/FootContacts.msg"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
