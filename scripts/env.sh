@@ -2,6 +2,8 @@
 #   source scripts/env.sh
 # It activates .venv, points ROS at /opt/ros/jazzy or at the PyPI wheels in
 # .venv (whichever scripts/setup.sh used), and sources ws/install/setup.bash.
+# The ROS setup files reference unset variables: relax nounset while sourcing.
+case $- in *u*) _sq_nounset=1; set +u ;; *) _sq_nounset= ;; esac
 _sq_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [ -f /opt/ros/jazzy/setup.bash ] && [ "${SOFT_QUAD_USE_WHEELS:-0}" != 1 ]; then
   # shellcheck disable=SC1091
@@ -23,5 +25,13 @@ if [ -z "${SOFT_QUAD_ENV_NO_WS:-}" ] && [ -f "$_sq_root/ws/install/setup.bash" ]
   # shellcheck disable=SC1091
   source "$_sq_root/ws/install/setup.bash"
 fi
+# The offline command-line tools (analysis, sweeps) on PATH; the nodes are
+# started with `ros2 run` on a full install, or scripts/run.sh here.
+for _sq_tool in soft_quad_analysis soft_quad_sweep; do
+  _sq_dir="$_sq_root/ws/install/$_sq_tool/lib/$_sq_tool"
+  case ":$PATH:" in *":$_sq_dir:"*) ;; *) [ -d "$_sq_dir" ] && export PATH="$_sq_dir:$PATH" ;; esac
+done
+unset _sq_tool _sq_dir
 export SOFT_QUAD_ROOT="$_sq_root"
-unset _sq_root
+[ -n "$_sq_nounset" ] && set -u
+unset _sq_root _sq_nounset

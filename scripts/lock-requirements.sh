@@ -6,6 +6,6 @@ tmp=$(mktemp -d)
 python3 -m venv "$tmp/venv"
 "$tmp/venv/bin/pip" install --quiet --upgrade pip
 "$tmp/venv/bin/pip" install --quiet -r "$ROOT/requirements.in"
-"$tmp/venv/bin/pip" freeze --exclude-editable | grep -v '^-e' > "$ROOT/requirements.lock"
+"$tmp/venv/bin/python" "$ROOT/scripts/freeze_requirements.py" > "$ROOT/requirements.lock"
 rm -rf "$tmp"
 echo "wrote $ROOT/requirements.lock"
