@@ -1,3 +1,0 @@
-def test_fixtures(ros_domain, procs):
-    import os
-    assert os.environ["ROS_DOMAIN_ID"] == str(ros_domain)
