@@ -4,7 +4,11 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-[ -f ws/install/setup.bash ] || { echo "[test] run scripts/setup.sh first" >&2; exit 1; }
+# Set-up first: a no-op (well under a second) when nothing changed, the whole
+# set-up on a fresh clone.
+bash scripts/setup.sh >/tmp/soft_quad-setup.$$.log 2>&1 || { cat /tmp/soft_quad-setup.$$.log >&2; exit 1; }
+grep -E "^\[setup\] (ROS|done|colcon|installing|workspace)" /tmp/soft_quad-setup.$$.log || true
+rm -f /tmp/soft_quad-setup.$$.log
 # shellcheck source=env.sh
 source scripts/env.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

@@ -1,0 +1,252 @@
+"""The main job: the whole soft_quad graph in simulation, one command.
+
+Starts ``sim`` (headless PyBullet, publishing ``/clock``), ``gait_generator``,
+``pneumatics`` (sim backend), ``energy_monitor`` and ``recorder`` as separate
+processes on sim time, with the YAML parameter files of
+``soft_quad_bringup/config/``; runs for ``--duration-s`` of sim time; stops
+everything cleanly (SIGINT in reverse start order, so the recorder closes the
+bag last); then summarises the bag beside the paper's numbers and writes
+``runs/<timestamp>/``:
+
+* ``bag/``           the rosbag2 (MCAP) bag of every topic of the graph
+* ``summary.json``   the analysis summary plus the paper's figures
+* ``plots/*.png``    XY path, speed, power, limb curves, pressures
+* ``gait.gif``       the gait, rendered headless by the sim node
+* ``graph.log``      every node's output, prefixed with its name
+
+The equivalent on a full ROS 2 install is one ``ros2 run`` per node with the
+same parameter files (see the README).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import threading
+import time
+from datetime import datetime
+from pathlib import Path
+
+from .graph import GraphError, GraphRunner, NodeSpec
+
+#: The paper's figures the run is compared with (Table VI, Sec. V-C, Table II).
+PAPER = {
+    "speed_pybullet_cm_s": 44.4,   # Table VI, quadruped PyBullet model
+    "speed_prototype_cm_s": 39.8,  # Table VI, prototype
+    "speed_prototype_bl_s": 1.24,  # abstract / Table I
+    "body_length_m": 0.32,         # Table II
+    "cost_of_transport": 0.38,     # Sec. V-G (prototype, unstructured terrain)
+}
+
+PROFILES = ("trot", "turn-left", "turn-right", "crawl")
+
+
+def _share_config(package: str) -> Path:
+    """``share/<package>/config`` of the installed package (ament index)."""
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory(package)) / "config"
+
+
+def gait_overrides(args) -> dict:
+    """gait_generator parameter overrides for the chosen profile."""
+    p: dict = {}
+    if args.profile == "trot":
+        p["gait"] = "trot"
+    elif args.profile in ("turn-left", "turn-right"):
+        p["gait"] = "trot"
+        r = abs(args.turn_radius_cm) / 100.0
+        p["turn_radius_m"] = r if args.profile == "turn-left" else -r
+    elif args.profile == "crawl":
+        p["gait"] = "crawl"
+        p["omega_d_rad"] = float(args.omega_d)
+    if args.frequency_hz is not None:
+        p["frequency_hz"] = float(args.frequency_hz)
+    return p
+
+
+def build_graph(args, out_dir: Path) -> list[NodeSpec]:
+    cfg = _share_config("soft_quad_bringup")
+    sim_time = {"use_sim_time": True}
+    sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui)}
+    if args.video:
+        sim_params["video_path"] = str(out_dir / "gait.gif")
+    specs = [
+        NodeSpec("recorder", "soft_quad_analysis", "recorder",
+                 param_files=[cfg / "recorder.yaml"],
+                 params={**sim_time, "output": str(out_dir / "bag"),
+                         "metadata": json.dumps({"soft_quad.profile": args.profile})}),
+        NodeSpec("energy_monitor", "soft_quad_pneumatics", "energy_monitor",
+                 param_files=[cfg / "energy_monitor.yaml"], params=sim_time),
+        NodeSpec("pneumatics", "soft_quad_pneumatics", "pneumatics",
+                 param_files=[cfg / "pneumatics.yaml"], params={**sim_time, "backend": "sim"}),
+        NodeSpec("sim", "soft_quad_sim", "sim", param_files=[cfg / "sim.yaml"], params=sim_params),
+        NodeSpec("gait_generator", "soft_quad_gait", "gait_generator",
+                 param_files=[cfg / "gait_generator.yaml"], params={**sim_time, **gait_overrides(args)}),
+    ]
+    return specs
+
+
+class SimClockWatcher:
+    """Follows ``/clock`` from the runner's own process (rclpy, best effort)."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import qos_profile_clock
+        from rosgraph_msgs.msg import Clock
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node("main_job_clock_watcher", context=self.ctx)
+        self.sim_time_s: float | None = None
+        self.first_wall: float | None = None
+        self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_clock)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        if self.first_wall is None:
+            self.first_wall = time.monotonic()
+
+    def _spin(self) -> None:
+        while not self._stop and self.ctx.ok():
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        import rclpy
+        self._stop = True
+        self.thread.join(timeout=2)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def _print_report(summary: dict, out_dir: Path, args) -> None:
+    def g(key, default=float("nan")):
+        v = summary.get(key, default)
+        return default if v is None else v
+
+    speed_cm_s = 100.0 * g("mean_speed_mps")
+    bl_s = g("speed_bl_per_s")
+    lines = [
+        "",
+        f"soft_quad main job: {args.profile}, {args.duration_s:g} s of sim time -> {out_dir}",
+        "",
+        f"  {'':28s} {'this run':>10s} {'paper PyBullet':>15s} {'paper prototype':>16s}",
+        f"  {'speed [cm/s]':28s} {speed_cm_s:10.1f} {PAPER['speed_pybullet_cm_s']:15.1f} {PAPER['speed_prototype_cm_s']:16.1f}",
+        f"  {'speed [body lengths/s]':28s} {bl_s:10.2f} {PAPER['speed_pybullet_cm_s'] / 32:15.2f} {PAPER['speed_prototype_bl_s']:16.2f}",
+        f"  {'energy [J]':28s} {g('energy_j'):10.1f}",
+        f"  {'mean power [W]':28s} {g('mean_power_w'):10.2f}",
+        f"  {'cost of transport [-]':28s} {g('cost_of_transport'):10.2f} {'':15s} {PAPER['cost_of_transport']:16.2f}",
+    ]
+    if args.profile.startswith("turn"):
+        lines.append(f"  {'yaw rate [rad/s]':28s} {g('yaw_rate_radps'):10.3f}")
+        lines.append(f"  {'angular speed / turn radius':28s} {g('angular_speed_per_turn_radius'):10.3f}")
+    lines += ["", f"  bag: {out_dir / 'bag'}   summary: {out_dir / 'summary.json'}", ""]
+    print("\n".join(lines))
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(
+        prog="scripts/run.sh",
+        description="Run the whole soft_quad graph in simulation and compare with the paper.")
+    ap.add_argument("--profile", choices=PROFILES, default="trot",
+                    help="trot (the paper's best straight trot), turn-left/turn-right, crawl")
+    ap.add_argument("--turn-radius-cm", type=float, default=40.0, help="turn radius for turn profiles [cm]")
+    ap.add_argument("--omega-d", type=float, default=math.pi / 2, help="crawl phase shift omega_d [rad]")
+    ap.add_argument("--frequency-hz", type=float, default=None, help="limb actuation frequency f [Hz]")
+    ap.add_argument("--duration-s", type=float, default=10.0, help="sim time to run [s]")
+    speed = ap.add_mutually_exclusive_group()
+    speed.add_argument("--fast", action="store_true", help="as fast as possible (default: real time)")
+    speed.add_argument("--realtime", action="store_true", help="real time (the default)")
+    ap.add_argument("--gui", action="store_true", help="PyBullet GUI window (needs a display)")
+    ap.add_argument("--no-video", dest="video", action="store_false", help="do not write gait.gif")
+    ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
+    ap.add_argument("--timeout-s", type=float, default=None,
+                    help="wall-time limit (default: 30 s + 4 x duration)")
+    ap.add_argument("--verbose", action="store_true", help="echo every node's output")
+    args = ap.parse_args(argv)
+    for name in ("duration_s", "turn_radius_cm"):
+        v = getattr(args, name)
+        if not math.isfinite(v) or v <= 0:
+            ap.error(f"--{name.replace('_', '-')} must be a positive finite number, got {v}")
+    if not (math.isfinite(args.omega_d) and 0.0 <= args.omega_d <= math.pi):
+        ap.error(f"--omega-d must be in [0, pi], got {args.omega_d}")
+    if args.frequency_hz is not None and not (math.isfinite(args.frequency_hz) and args.frequency_hz > 0):
+        ap.error(f"--frequency-hz must be positive, got {args.frequency_hz}")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    root = Path(os.environ.get("SOFT_QUAD_ROOT", Path.cwd()))
+    out_dir = args.out or root / "runs" / datetime.now().strftime("%Y%m%d-%H%M%S")
+    if (out_dir / "bag").exists():
+        print(f"error: {out_dir / 'bag'} exists already; choose another --out", file=sys.stderr)
+        return 2
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timeout_s = args.timeout_s or 30.0 + 4.0 * args.duration_s
+
+    try:
+        specs = build_graph(args, out_dir)
+    except Exception as e:  # missing package share folder: not built
+        print(f"error: {e}\n(run scripts/setup.sh and source scripts/env.sh)", file=sys.stderr)
+        return 2
+    runner = GraphRunner(specs, log_path=out_dir / "graph.log", echo=args.verbose)
+    watcher = SimClockWatcher()
+    runner.install_signal_handlers()
+    status = "error"
+    t0 = time.monotonic()
+    try:
+        print(f"[main_job] starting {', '.join(s.name for s in specs)} (log: {out_dir / 'graph.log'})")
+        runner.start()
+        status = runner.wait(lambda: watcher.sim_time_s is not None and watcher.sim_time_s >= args.duration_s,
+                             timeout_s=timeout_s)
+        if status == "timeout":
+            print(f"[main_job] error: sim time reached {watcher.sim_time_s} s of {args.duration_s} s "
+                  f"within the {timeout_s:.0f} s wall-time limit", file=sys.stderr)
+        elif status == "interrupted":
+            print("[main_job] interrupted: stopping the graph", file=sys.stderr)
+    except GraphError as e:
+        print(f"[main_job] error: {e}", file=sys.stderr)
+        status = "failed"
+    finally:
+        codes = runner.stop()
+        runner.close()
+        watcher.close()
+        runner.restore_signal_handlers()
+    wall = time.monotonic() - t0
+    bad = {k: v for k, v in codes.items() if v not in (0, None, -2, 130)}
+    if bad:
+        print(f"[main_job] warning: nodes exited uncleanly: {bad} (see {out_dir / 'graph.log'})", file=sys.stderr)
+    if status not in ("done", "interrupted"):
+        return 1
+
+    from soft_quad_analysis import plots, summary as summ
+    bag = out_dir / "bag"
+    try:
+        s = summ.summarize(bag)
+    except Exception as e:
+        print(f"[main_job] error: could not summarise {bag}: {e}", file=sys.stderr)
+        return 1
+    s["paper"] = PAPER
+    s["run"] = {"profile": args.profile, "duration_s": args.duration_s, "wall_time_s": wall,
+                "real_time": not args.fast, "node_exit_codes": codes}
+    (out_dir / "summary.json").write_text(summ.to_json(s))
+    try:
+        plots.plot_bag(bag, out_dir / "plots")
+    except Exception as e:  # plots are a convenience; the summary stands without them
+        print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
+    _print_report(s, out_dir, args)
+    return 0 if status == "done" else 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
