@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'main_job = soft_quad_bringup.main_job:main',
+            'reproduce = soft_quad_bringup.reproduce:main',
         ],
     },
 )

@@ -1,0 +1,260 @@
+"""Reproduce the paper's experiments in simulation and write REPRODUCTION.md.
+
+What is run (all in the PyBullet model of ``soft_quad_sim`` through its trial
+API, headless, in parallel worker processes):
+
+* **Table VI** — straight trot at the paper's best gait (rho = 6 cm, D = 0.2,
+  x_d = 10 cm, f = 0.8 Hz, delta_t = 0.42 s): mean forward speed.
+* **Table VII** — turns at lambda = 40, 50, 60 cm, right and left, the same
+  gait otherwise (rho_I = rho, eq. 24 for rho_O, eq. 25 for the body bend):
+  angular speed per turn radius, the trial API's
+  ``angular_speed_per_turn_radius``.
+* **Tables VIII-X** — energy of the optimised trot (Trotting_1) and the
+  non-optimised flat-ground trots (Trotting_2..5: D = 0.15, 0.25; f = 0.9,
+  0.7 Hz) against crawling at omega_d in {0, pi/2, pi} and f in {0.5, 0.75,
+  1.0} Hz, over the paper's fixed distance of 3.0 m. The paper measured these
+  on the prototype; here the energy is the pneumatic supply model of
+  ``soft_quad_pneumatics`` driven by the gait's commanded curve parameters
+  (eq. 26, gauge supply pressure x flow at ANR), as mean power x the time the
+  simulated robot needs for 3.0 m at its simulated speed. The sloped and
+  irregular-terrain rows (Trotting_6, 7) need terrain the model does not
+  have and are listed as not reproduced. The energy saving is eq. (27).
+
+``--quick`` runs shorter trials and fewer cases (for the test suite); its
+numbers are for checking the pipeline, not for comparison.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+FIXED_DISTANCE_M = 3.0  # Sec. V-F
+
+TABLE_VI = {"pybullet_cm_s": 44.4, "prototype_cm_s": 39.8}
+# Table VII: angular speed per turn radius; the paper's unit reads "rad/ms";
+# the values equal |yaw rate| / lambda in rad m^-1 s^-1 (see soft_quad_sim.trial)
+TABLE_VII = {
+    ("right", 40): (2.36, 1.99), ("right", 50): (1.64, 1.40), ("right", 60): (1.16, 1.02),
+    ("left", 40): (2.27, 1.92), ("left", 50): (1.57, 1.36), ("left", 60): (1.11, 0.99),
+}
+# Table VIII: energy [kJ] of trots over 3 m on the prototype
+TABLE_VIII = [
+    ("Trotting_1 [O]", 0.8, 0.20, 2.14), ("Trotting_2 [NO]", 0.8, 0.15, 2.23),
+    ("Trotting_3 [NO]", 0.8, 0.25, 2.19), ("Trotting_4 [NO]", 0.9, 0.20, 2.49),
+    ("Trotting_5 [NO]", 0.7, 0.20, 2.57),
+]
+TABLE_VIII_TERRAIN = [("Trotting_6 [SL]", 2.89), ("Trotting_7 [IR]", 2.73)]
+# Table IX: energy [kJ] of crawls over 3 m on the prototype, (f, omega_d) -> kJ
+TABLE_IX = {
+    (0.50, 0.0): 3.89, (0.50, math.pi / 2): 4.40, (0.50, math.pi): 5.70,
+    (0.75, 0.0): 3.46, (0.75, math.pi / 2): 3.80, (0.75, math.pi): 4.75,
+    (1.00, 0.0): 3.85, (1.00, math.pi / 2): 4.34, (1.00, math.pi): 5.47,
+}
+OMEGA_LABEL = {0.0: "0", math.pi / 2: "pi/2", math.pi: "pi"}
+
+
+def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float) -> dict:
+    """One experiment in a worker process: a trial, and for energy rows the supply model."""
+    from soft_quad_gait.gaits import Gait, GaitError, GaitParams
+    from soft_quad_sim.trial import run_trial
+
+    params = GaitParams.from_dict(params_dict)
+    t0 = time.monotonic()
+    res = run_trial(params, duration_s=duration_s)
+    out = {"kind": kind, "key": key, "params": params_dict, "trial": res.to_dict(),
+           "wall_s": None}
+    if kind == "energy":
+        from soft_quad_pneumatics.energy import gait_energy
+        try:
+            e = gait_energy(Gait(params), duration_s=energy_s)
+            out["energy"] = e
+        except GaitError as err:
+            out["energy"] = {"error": str(err)}
+    out["wall_s"] = time.monotonic() - t0
+    return out
+
+
+def plan(quick: bool):
+    from soft_quad_gait.gaits import PAPER_BEST_TROT as best
+
+    jobs = [("speed", "best", best)]
+    radii = (40,) if quick else (40, 50, 60)
+    for side in ("right", "left"):
+        for r in radii:
+            lam = r / 100.0 * (1 if side == "left" else -1)
+            jobs.append(("turn", (side, r), replace(best, turn_radius_m=lam)))
+    trots = TABLE_VIII[:2] if quick else TABLE_VIII
+    for name, f, d, _kj in trots:
+        jobs.append(("energy", name, replace(best, frequency_hz=f, duty_cycle=d)))
+    crawl_keys = [(0.75, 0.0), (0.75, math.pi)] if quick else list(TABLE_IX)
+    for f, w in crawl_keys:
+        jobs.append(("energy", ("crawl", f, w), replace(best, gait="crawl", frequency_hz=f, omega_d_rad=w)))
+    return jobs
+
+
+def _energy_3m_kj(row: dict) -> float | None:
+    """Energy for the paper's fixed 3.0 m: mean power x 3.0 m / speed."""
+    e = row.get("energy") or {}
+    p = e.get("mean_power_w")
+    v = row["trial"].get("mean_speed_mps")
+    if p is None or v is None or not (v > 1e-3) or row["trial"].get("outcome") != "ok":
+        return None
+    return p * FIXED_DISTANCE_M / v / 1000.0
+
+
+def _fmt(v, spec=".2f"):
+    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _pct_err(ours, paper):
+    if ours is None or not math.isfinite(ours):
+        return None
+    return 100.0 * (ours - paper) / paper
+
+
+def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, wall_s: float) -> str:
+    by = {(r["kind"], r["key"] if not isinstance(r["key"], list) else tuple(r["key"])): r for r in rows}
+    L = ["# Reproduction of the paper's experiments in simulation", ""]
+    L += [f"Generated by `scripts/reproduce.sh{' --quick' if quick else ''}` "
+          f"({len(rows)} runs, trials of {duration_s:g} s sim time, {wall_s:.0f} s wall time). "
+          "Paper: *Efficient Trotting of Soft Robotic Quadrupeds*, Tables VI-X. "
+          "Every number of ours comes from `soft_quad_sim.trial.run_trial` (PyBullet) and, for energy, "
+          "`soft_quad_pneumatics.energy.gait_energy` (the supply model); see "
+          "`ws/src/soft_quad_bringup/soft_quad_bringup/reproduce.py`.", ""]
+    if quick:
+        L += ["**Quick mode**: short trials and a subset of cases, to check the pipeline; "
+              "do not compare these numbers with the paper.", ""]
+
+    # Table VI
+    best = by.get(("speed", "best"))
+    L += ["## Table VI — straight trot speed", "",
+          "| model | speed [cm/s] | speed [BL/s] | outcome |", "|---|---|---|---|"]
+    if best:
+        t = best["trial"]
+        v = t.get("mean_speed_mps")
+        L.append(f"| ours (PyBullet, this repo) | {_fmt(None if v is None else 100 * v, '.1f')} | "
+                 f"{_fmt(t.get('speed_bl_per_s'))} | {t.get('outcome')} |")
+    L += [f"| paper, PyBullet model | {TABLE_VI['pybullet_cm_s']} | {TABLE_VI['pybullet_cm_s'] / 32:.2f} | |",
+          f"| paper, prototype | {TABLE_VI['prototype_cm_s']} | 1.24 | |", ""]
+    if best and best["trial"].get("mean_speed_mps") is not None:
+        err = _pct_err(100 * best["trial"]["mean_speed_mps"], TABLE_VI["pybullet_cm_s"])
+        L += [f"Difference from the paper's PyBullet model: {_fmt(err, '+.1f')} %.", ""]
+
+    # Table VII
+    L += ["## Table VII — turning: angular speed per turn radius [rad m^-1 s^-1]", "",
+          "| direction | lambda [cm] | ours | yaw rate [rad/s] | paper PyBullet | paper prototype | outcome |",
+          "|---|---|---|---|---|---|---|"]
+    for (side, r), (pp, pr) in TABLE_VII.items():
+        row = by.get(("turn", (side, r)))
+        if row is None:
+            continue
+        t = row["trial"]
+        L.append(f"| {side} | {r} | {_fmt(t.get('angular_speed_per_turn_radius'))} | "
+                 f"{_fmt(t.get('yaw_rate_radps'), '+.3f')} | {pp} | {pr} | {t.get('outcome')} |")
+    L.append("")
+
+    # Tables VIII-X
+    L += ["## Tables VIII-IX — energy over 3.0 m [kJ]", "",
+          "| gait | f [Hz] | D | omega_d | speed [cm/s] | mean power [W] | ours [kJ] | paper (prototype) [kJ] |",
+          "|---|---|---|---|---|---|---|---|"]
+    trot_e, crawl_e = {}, {}
+    for name, f, d, kj in TABLE_VIII:
+        row = by.get(("energy", name))
+        if row is None:
+            continue
+        e = _energy_3m_kj(row)
+        trot_e[name] = e
+        v = row["trial"].get("mean_speed_mps")
+        L.append(f"| {name} | {f} | {d} | — | {_fmt(None if v is None else 100 * v, '.1f')} | "
+                 f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
+    for name, kj in TABLE_VIII_TERRAIN:
+        L.append(f"| {name} | 0.8 | 0.2 | — | not reproduced: the model has flat ground only | | | {kj} |")
+    for (f, w), kj in TABLE_IX.items():
+        row = by.get(("energy", ("crawl", f, w)))
+        if row is None:
+            continue
+        e = _energy_3m_kj(row)
+        crawl_e[(f, w)] = e
+        v = row["trial"].get("mean_speed_mps")
+        L.append(f"| crawl | {f} | — | {OMEGA_LABEL[w]} | {_fmt(None if v is None else 100 * v, '.1f')} | "
+                 f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
+    L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
+          "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
+    from soft_quad_pneumatics.energy import energy_saving_percent
+    paper_x = {"Trotting_1 [O]": 2.14}
+    for name, ke in trot_e.items():
+        for (f, w), ce in crawl_e.items():
+            ours = None if (ke is None or ce is None) else energy_saving_percent(ce * 1000, ke * 1000)
+            kj_paper = dict((n, k) for n, _f, _d, k in TABLE_VIII)[name]
+            paper = 100.0 * (TABLE_IX[(f, w)] - kj_paper) / TABLE_IX[(f, w)]
+            L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
+    del paper_x
+    L += ["", "## Where and why we differ", ""]
+    L += GAPS
+    text = "\n".join(L) + "\n"
+    path.write_text(text)
+    return text
+
+
+GAPS = [
+    "- **Speed (Table VI).** The paper tuned stiffness and damping of its PyBullet limb to its prototype "
+    "(Sec. IV-C) and does not publish the tuned joint-level values, the disc masses or the solver "
+    "settings; our model derives them from Table II (see `soft_quad_sim` docs). Speed in a "
+    "position-controlled rigid-disc model depends strongly on friction and on how the stance chord "
+    "meets the ground, so a gap of tens of per cent is expected.",
+    "- **Turning (Table VII).** Its measure is the angular speed divided by the turn radius; the paper's "
+    "unit reads rad/ms, but its values match |yaw rate| / lambda in rad m^-1 s^-1 for a robot moving "
+    "at ~0.4 m/s, which is what we compute. Our turn rate follows the differential strides of eq. (24) "
+    "and the body bend of eq. (25) (phi_B = L/lambda = 34.4 deg at 40 cm; the paper's 37.2 deg is not "
+    "L/lambda, see `soft_quad_gait` docs).",
+    "- **Energy (Tables VIII-X).** The paper measured supply pressure and flow on the prototype. Ours is "
+    "the supply model (first-order regulators, PMA volumes from their lengths, filling flow at ANR) "
+    "driven by the commanded curve parameters, times the simulated time for 3.0 m; it omits the "
+    "regulators' own air consumption, leakage and the long supply tubes, so absolute kJ differ; the "
+    "ranking and the saving of eq. (27) are the comparable figures. The sloped and irregular terrain "
+    "rows are not reproduced (flat ground only).",
+]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="scripts/reproduce.sh", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="short trials, few cases (pipeline check)")
+    ap.add_argument("--duration-s", type=float, default=None, help="trial length [s] (default 10, quick 3)")
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--out", type=Path, default=None, help="output file (default REPRODUCTION.md at the repo root)")
+    args = ap.parse_args(argv)
+    duration = args.duration_s or (3.0 if args.quick else 10.0)
+    if not (math.isfinite(duration) and duration > 0):
+        ap.error("--duration-s must be positive")
+    if args.workers < 1:
+        ap.error("--workers must be >= 1")
+    root = Path(os.environ.get("SOFT_QUAD_ROOT", Path.cwd()))
+    out = args.out or root / "REPRODUCTION.md"
+    jobs = plan(args.quick)
+    energy_s = min(duration, 5.0) if args.quick else 10.0
+    t0 = time.monotonic()
+    rows = []
+    print(f"[reproduce] {len(jobs)} runs of {duration:g} s on {args.workers} worker(s)", flush=True)
+    with ProcessPoolExecutor(max_workers=args.workers) as ex:
+        futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s) for kind, key, p in jobs]
+        for i, fut in enumerate(futs, 1):
+            row = fut.result()
+            rows.append(row)
+            el = time.monotonic() - t0
+            eta = el / i * (len(futs) - i)
+            print(f"[reproduce] {i}/{len(futs)} {row['kind']} {row['key']}: "
+                  f"{row['trial'].get('outcome')} ({el:.0f} s, ETA {eta:.0f} s)", flush=True)
+    text = write_report(rows, out, args.quick, duration, time.monotonic() - t0)
+    print(text)
+    print(f"[reproduce] wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
