@@ -1,0 +1,258 @@
+"""``soft_quad_sweep`` command line: run / report / optimise / grid.
+
+Examples::
+
+    soft_quad_sweep grid                                  # Table IV: 6125 points
+    soft_quad_sweep run -o table_iv.parquet               # all cores, resumable
+    soft_quad_sweep run -o small.csv --axis rho=0.05,0.06 --axis f=0.8 --duration 3
+    soft_quad_sweep run -o t.parquet --scheduler tcp://10.0.0.5:8786
+    soft_quad_sweep run -o eq20.csv --delta-t-mode eq20 --k-minus-d 0.3333
+    soft_quad_sweep report table_iv.parquet -d report/
+    soft_quad_sweep optimise --objective speed --trials 60 --seed 1 -o best_speed.yaml
+
+Exit codes: 0 done, 2 bad input (message on stderr), 130 interrupted
+(rerun the same command to resume).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from .grid import GridError, GridSpec, apply_cli_overrides
+
+
+def _positive_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s!r} is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"{s!r} must be a finite number > 0")
+    return v
+
+
+def _nonneg_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s!r} is not a number") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"{s!r} must be a finite number >= 0")
+    return v
+
+
+def _positive_int(s):
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{s!r} must be >= 1")
+    return v
+
+
+def _add_grid_args(p):
+    g = p.add_argument_group("grid (default: the paper's Table IV, 6125 points)")
+    g.add_argument("--grid", metavar="YAML", help="grid definition file (see config/table_iv.yaml)")
+    g.add_argument("--axis", action="append", default=[], metavar="NAME=VALUES",
+                   help="sweep NAME over VALUES: a,b,c or start:stop:count (SI units; names are "
+                        "GaitParams fields or rho, D, x_d, f, delta_t, lambda, omega_d)")
+    g.add_argument("--fixed", action="append", default=[], metavar="NAME=VALUE",
+                   help="hold NAME at VALUE (removes it from the axes)")
+    g.add_argument("--delta-t-mode", choices=["grid", "eq20"], default=None,
+                   help="eq20: derive delta_t = tau (k - D) (eq. 20) instead of gridding it")
+    g.add_argument("--k", default=None, metavar="VALUES", help="eq20: constant k (or a list = an axis)")
+    g.add_argument("--k-minus-d", default=None, metavar="VALUES",
+                   help="eq20: k = D + c; default c = 1/3 (reproduces Table IV's delta_t column)")
+
+
+def _add_trial_args(p):
+    t = p.add_argument_group("trials")
+    t.add_argument("--duration", type=_positive_float, default=10.0, metavar="S",
+                   help="simulated seconds per trial (default 10, as the paper's 10 s runs)")
+    t.add_argument("--settle", type=_nonneg_float, default=None, metavar="S",
+                   help="settle time before the gait starts (default: run_trial's)")
+    t.add_argument("--no-stop-on-fall", action="store_true",
+                   help="run fallen trials to the end (default: stop at the fall)")
+    t.add_argument("--sim-config", metavar="YAML", help="SimConfig YAML (default: the paper's robot)")
+    t.add_argument("--trial-fn", default=None, metavar="MODULE:FUNC",
+                   help=argparse.SUPPRESS)  # developer hook; default soft_quad_sim.trial:run_trial
+
+
+def _add_exec_args(p):
+    e = p.add_argument_group("execution")
+    e.add_argument("-j", "--workers", type=_positive_int, default=None,
+                   help="local worker processes (default: all cores)")
+    e.add_argument("--backend", choices=["process", "dask", "serial"], default=None,
+                   help="default: process, or dask when --scheduler is given")
+    e.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this Dask distributed scheduler (e.g. from dask-jobqueue on SLURM)")
+    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_grid(args) -> GridSpec:
+    grid = GridSpec.from_yaml(args.grid) if args.grid else GridSpec.table_iv()
+    if args.delta_t_mode or args.k is not None or args.k_minus_d is not None:
+        grid.set_delta_t(args.delta_t_mode or "eq20", k=args.k, k_minus_d=args.k_minus_d)
+    return apply_cli_overrides(grid, args.axis, args.fixed)
+
+
+def trial_settings(args) -> dict:
+    s = {"duration_s": args.duration, "stop_on_fall": not args.no_stop_on_fall,
+         "settle_s": args.settle, "sim_config": None}
+    if args.sim_config:
+        from soft_quad_sim.config import SimConfig
+        try:
+            s["sim_config"] = SimConfig.from_yaml(args.sim_config).to_dict()
+        except (OSError, ValueError, TypeError) as e:
+            raise GridError(f"--sim-config {args.sim_config}: {e}") from None
+    if args.trial_fn:
+        s["trial_fn"] = args.trial_fn
+    return s
+
+
+def cmd_grid(args) -> int:
+    grid = build_grid(args)
+    print(f"{len(grid)} points; axes: " + ", ".join(
+        f"{n}[{len(v)}]" for n, v in grid.axes.items()) + f"; delta_t: {grid.delta_t_mode}")
+    if args.list:
+        for i, p in enumerate(grid.points()):
+            print(i, json.dumps(p, sort_keys=True))
+    if args.write:
+        import yaml
+        Path(args.write).write_text(yaml.safe_dump(grid.to_dict(), sort_keys=False))
+        print(f"wrote {args.write}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .executor import run_sweep
+
+    grid = build_grid(args)
+    settings = trial_settings(args)
+    backend = args.backend or ("dask" if args.scheduler else "process")
+    if args.scheduler and backend != "dask":
+        raise GridError("--scheduler needs --backend dask (or no --backend)")
+    print(f"sweep: {len(grid)} points -> {args.output} ({backend}"
+          f"{', ' + args.scheduler if args.scheduler else ''}); trial {settings['duration_s']} s",
+          file=sys.stderr)
+    summary = run_sweep(grid.points(), settings, args.output, backend=backend, workers=args.workers,
+                        scheduler=args.scheduler, progress=not args.no_progress, limit=args.limit,
+                        mp_context=args.mp_context)
+    print(summary.text())
+    if args.report:
+        from .report import make_report
+        make_report(args.output, args.report)
+        print(f"report: {args.report}/report.md")
+    return 130 if summary.interrupted else 0
+
+
+def cmd_report(args) -> int:
+    from .report import make_report
+
+    rep = make_report(args.results, args.dir, min_speed_mps=args.min_speed, top=args.top,
+                      heatmaps=not args.no_heatmaps)
+    print(rep["markdown"] if args.print else f"wrote {args.dir}/report.md, report.json and "
+          f"{len(rep['heatmaps'])} heatmaps")
+    return 0
+
+
+def cmd_optimise(args) -> int:
+    from .optimise import optimise
+
+    settings = trial_settings(args)
+    res = optimise(objective=args.objective, n_trials=args.trials, seed=args.seed,
+                   settings=settings, output_yaml=args.output, workdir=args.workdir,
+                   workers=args.workers or 1, bounds=args.bound, fixed=args.fixed,
+                   delta_t_mode=args.delta_t_mode or "grid", progress=not args.no_progress,
+                   min_speed_mps=args.min_speed)
+    print(json.dumps(res["summary"], indent=2, sort_keys=True))
+    return 0 if res["best"] is not None else 1
+
+
+def make_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="soft_quad_sweep", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    p = sub.add_parser("grid", help="show (or write) the grid a run would evaluate")
+    _add_grid_args(p)
+    p.add_argument("--list", action="store_true", help="print every point")
+    p.add_argument("--write", metavar="YAML", help="write the grid definition")
+    p.set_defaults(func=cmd_grid)
+
+    p = sub.add_parser("run", help="evaluate a grid with the trial API, resumable")
+    _add_grid_args(p)
+    _add_trial_args(p)
+    _add_exec_args(p)
+    p.add_argument("-o", "--output", required=True, metavar="FILE",
+                   help="results: NAME.csv (one file) or NAME.parquet (a directory of parts); "
+                        "an existing file is resumed")
+    p.add_argument("--limit", type=_positive_int, default=None, help="run at most N remaining trials")
+    p.add_argument("--report", metavar="DIR", help="write the report to DIR when done")
+    p.add_argument("--mp-context", choices=["forkserver", "spawn", "fork"], default=None,
+                   help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="Table V-style stable region, fastest gaits, heatmaps")
+    p.add_argument("results", help="a result file of `run`")
+    p.add_argument("-d", "--dir", default="sweep_report", help="output directory")
+    p.add_argument("--min-speed", type=_nonneg_float, default=None, metavar="M/S",
+                   help="a stable gait must also move forward at least this fast (default 0.02)")
+    p.add_argument("--top", type=_positive_int, default=10, help="fastest stable gaits listed")
+    p.add_argument("--no-heatmaps", action="store_true")
+    p.add_argument("--print", action="store_true", help="print the markdown report")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("optimise", aliases=["optimize"],
+                       help="Optuna search for the fastest stable trot or the lowest CoT")
+    _add_trial_args(p)
+    p.add_argument("--objective", choices=["speed", "cot"], default="speed")
+    p.add_argument("--trials", type=_positive_int, default=50)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-j", "--workers", type=_positive_int, default=None,
+                   help="trials evaluated in parallel per batch (results depend on it; default 1)")
+    p.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
+                   help="search range of a parameter (SI); default: the paper's Sec. IV-C ranges")
+    p.add_argument("--fixed", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--delta-t-mode", choices=["grid", "eq20"], default=None,
+                   help="eq20: search k - D instead of delta_t")
+    p.add_argument("--min-speed", type=_nonneg_float, default=None, metavar="M/S")
+    p.add_argument("-o", "--output", default="best_gait.yaml",
+                   help="gait_generator parameter YAML of the best gait")
+    p.add_argument("--workdir", default=None,
+                   help="keeps every evaluated trial (trials.csv; reused on a rerun)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_optimise)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = make_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (GridError, ValueError) as e:
+        print(f"soft_quad_sweep: error: {e}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as e:
+        print(f"soft_quad_sweep: error: {e} (is the workspace sourced? "
+              f"`source scripts/env.sh`)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,286 @@
+"""Run many trials: serial, a local process pool, or a Dask cluster.
+
+All backends share one loop: keep at most ``max_in_flight`` trials submitted,
+write each row to the result file the moment it comes back, update the progress
+bar (tqdm: rate and ETA), and on resume skip every key already in the file.
+
+Stopping: SIGINT/SIGTERM stop submitting, cancel what is queued, kill running
+local workers and close the result file cleanly; a later run with the same
+output resumes.  A SIGKILL loses at most the rows still in flight (CSV) or not
+yet flushed (Parquet); they are simply run again.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import os
+import signal
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Callable, Iterable
+
+from .evaluate import evaluate_point, gait_params_fields, settings_for_key
+from .storage import done_keys, open_writer, trial_key
+
+
+@dataclasses.dataclass
+class SweepSummary:
+    total: int = 0            # points in the grid
+    skipped: int = 0          # already in the result file (resume)
+    ran: int = 0              # trials run now
+    outcomes: dict = dataclasses.field(default_factory=dict)
+    wall_s: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def trials_per_s(self) -> float:
+        return self.ran / self.wall_s if self.wall_s > 0 else 0.0
+
+    def text(self) -> str:
+        oc = ", ".join(f"{k}={v}" for k, v in sorted(self.outcomes.items())) or "none"
+        s = (f"{self.ran} trials run in {self.wall_s:.1f} s ({self.trials_per_s:.2f} trials/s); "
+             f"{self.skipped} already done; grid {self.total}; outcomes: {oc}")
+        if self.interrupted:
+            s += " [interrupted: run again with the same output to resume]"
+        return s
+
+
+def _ignore_sigint():
+    # workers leave Ctrl-C to the parent, which shuts the pool down cleanly
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class _Stop:
+    def __init__(self):
+        self.flag = False
+        self._old = {}
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[s] = signal.signal(s, self._handler)
+            except ValueError:  # not the main thread
+                pass
+        return self
+
+    def _handler(self, signum, frame):
+        if self.flag:  # second signal: give up at once
+            raise KeyboardInterrupt
+        self.flag = True
+        print(f"\nsignal {signum}: stopping after the running trials are cancelled; "
+              f"rerun to resume", file=sys.stderr)
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        return False
+
+
+def plan(points: Iterable[dict], settings: dict, output=None) -> tuple[list, int, int]:
+    """(todo list of (index, key, point), total, skipped)."""
+    ks = settings_for_key(settings)
+    done = done_keys(output) if output is not None else set()
+    todo, total, skipped = [], 0, 0
+    seen = set()
+    for i, p in enumerate(points):
+        total += 1
+        key = trial_key(gait_params_fields(p), ks)
+        if key in done or key in seen:
+            skipped += 1
+            continue
+        seen.add(key)
+        todo.append((i, key, p))
+    return todo, total, skipped
+
+
+def run_sweep(points: Iterable[dict], settings: dict, output, backend: str = "process",
+              workers: int | None = None, scheduler: str | None = None, progress: bool = True,
+              max_in_flight: int | None = None, limit: int | None = None,
+              on_row: Callable[[dict], None] | None = None, mp_context: str | None = None,
+              writer_kwargs: dict | None = None) -> SweepSummary:
+    """Evaluate ``points`` and stream rows to ``output`` (resuming it).
+
+    backend: ``serial`` | ``process`` (default; ``workers`` processes, default
+    all cores) | ``dask`` (``scheduler`` = ``tcp://host:port`` of a running
+    cluster, or None for a LocalCluster of ``workers`` processes on 127.0.0.1).
+    ``limit``: run at most this many of the remaining trials (then stop).
+    """
+    t0 = time.monotonic()
+    todo, total, skipped = plan(points, settings, output)
+    if limit is not None:
+        todo = todo[: max(0, int(limit))]
+    summary = SweepSummary(total=total, skipped=skipped)
+    workers = max(1, int(workers or os.cpu_count() or 1))
+    max_in_flight = max_in_flight or 2 * workers
+    writer = open_writer(output, **(writer_kwargs or {}))
+    bar = _progress(total, skipped, progress)
+    outcomes = collections.Counter()
+
+    def handle(row):
+        writer.write(row)
+        outcomes[row.get("outcome", "?")] += 1
+        summary.ran += 1
+        if on_row:
+            on_row(row)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(" ".join(f"{k}:{v}" for k, v in sorted(outcomes.items())), refresh=False)
+
+    try:
+        with _Stop() as stop:
+            if not todo:
+                pass
+            elif backend == "serial":
+                for i, key, p in todo:
+                    if stop.flag:
+                        break
+                    handle(evaluate_point(p, settings, i, key))
+            elif backend == "process":
+                _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context)
+            elif backend == "dask":
+                _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop)
+            else:
+                raise ValueError(f"unknown backend {backend!r} (serial, process, dask)")
+            summary.interrupted = stop.flag
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+    summary.outcomes = dict(outcomes)
+    summary.wall_s = time.monotonic() - t0
+    return summary
+
+
+def _progress(total, initial, enabled):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="trial", dynamic_ncols=True, smoothing=0.05,
+                file=sys.stderr, mininterval=0.5)
+
+
+def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, max_retries=2):
+    """Local process pool.  A worker that dies (e.g. a crash inside Bullet)
+    breaks the whole pool; the pool is then rebuilt and the trials that were in
+    flight are retried, each at most ``max_retries`` times before it is
+    recorded with outcome ``error``."""
+    import multiprocessing as mp
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = mp.get_context(mp_context or "forkserver")
+
+    def new_pool():
+        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+
+    pool = new_pool()
+    queue = collections.deque(todo)
+    retries = collections.Counter()
+    pending = {}
+    try:
+        def fill():
+            while len(pending) < max_in_flight and queue and not stop.flag:
+                item = queue.popleft()
+                i, key, p = item
+                pending[pool.submit(evaluate_point, p, settings, i, key)] = item
+
+        fill()
+        while pending and not stop.flag:
+            done, _ = wait(list(pending), timeout=0.5, return_when=FIRST_COMPLETED)
+            broken = False
+            for fut in done:
+                item = pending.pop(fut)
+                i, key, p = item
+                try:
+                    row = fut.result()
+                except BrokenProcessPool:
+                    broken = True
+                    retries[key] += 1
+                    if retries[key] > max_retries:
+                        handle(dict(p, index=i, key=key, outcome="error",
+                                    message="worker process died running this trial "
+                                            f"({max_retries + 1} times)"))
+                    else:
+                        queue.appendleft(item)
+                    continue
+                except Exception as e:
+                    row = dict(p, index=i, key=key, outcome="error",
+                               message=f"worker failed: {type(e).__name__}: {e}")
+                handle(row)
+            if broken:
+                for fut, item in list(pending.items()):
+                    queue.appendleft(item)
+                pending.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = new_pool()
+            fill()
+    finally:
+        if stop.flag or pending:
+            for f in pending:
+                f.cancel()
+            procs = list(getattr(pool, "_processes", None) or {}.values()) \
+                if not isinstance(getattr(pool, "_processes", None), dict) \
+                else list(pool._processes.values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for pr in procs:  # running trials are re-run on resume
+                if pr.is_alive():
+                    pr.terminate()
+        else:
+            pool.shutdown(wait=True)
+
+
+def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop):
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
+    try:
+        nworkers = max(1, len(client.scheduler_info().get("workers", {})))
+        max_in_flight = max(max_in_flight, 2 * nworkers)
+        it = iter(todo)
+        meta = {}   # future key -> (index, key, point)
+        live = {}   # future key -> future, submitted and not yet handled
+        ac = as_completed()
+
+        def submit_one():
+            nxt = next(it, None)
+            if nxt is None:
+                return False
+            i, key, p = nxt
+            fut = client.submit(evaluate_point, p, settings, i, key, pure=False,
+                                key=f"soft_quad_trial-{key}-{time.monotonic_ns()}")
+            meta[fut.key] = nxt
+            live[fut.key] = fut
+            ac.add(fut)
+            return True
+
+        for _ in range(max_in_flight):
+            if not submit_one():
+                break
+        for fut in ac:
+            i, key, p = meta.pop(fut.key)
+            live.pop(fut.key, None)
+            try:
+                row = fut.result()
+            except Exception as e:
+                row = dict(p, index=i, key=key, outcome="error",
+                           message=f"dask task failed: {type(e).__name__}: {e}")
+            handle(row)
+            fut.release()
+            if stop.flag:
+                break
+            submit_one()
+        if live:
+            client.cancel(list(live.values()))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

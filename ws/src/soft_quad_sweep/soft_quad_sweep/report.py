@@ -1,0 +1,234 @@
+"""Sweep report: Table V-style stable region, fastest stable gaits, heatmaps.
+
+Stability criterion (documented choice; the paper only says "stable
+locomotion"/"successful trotting"): a trial is *stable* when the simulator's
+outcome is ``ok`` (did not fall, no NaN/explosion, no IK failure, ran the full
+duration) **and** it moved forward at ``mean_speed_mps >= min_speed_mps``
+(default 0.02 m/s = 0.0625 BL/s).  The speed floor is there because the paper
+counts gaits that stay upright but make no headway (its low-frequency
+failures, Sec. IV-C) as unsuccessful.
+
+Stable region (Table V form): for each swept parameter, the smallest and
+largest grid value that appears in at least one stable gait, plus per value
+the fraction of its grid points that are stable.  The paper's region is not
+defined more precisely than that; ours can have holes, which the per-value
+fractions show.  Each bound is compared with Table V and every difference is
+listed in ``report.md`` (section "Differences from Table V").
+"""
+from __future__ import annotations
+
+import json
+import math
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+
+from . import paper
+from .storage import read_results
+
+DEFAULT_MIN_SPEED_MPS = 0.02
+BODY_LENGTH_M = 0.32  # Table II, for BL/s when a row lacks speed_bl_per_s
+PARAM_ORDER = ["stride_radius_m", "duty_cycle", "x_d_m", "frequency_hz", "delta_t_s", "k",
+               "turn_radius_m", "omega_d_rad"]
+
+
+def stable_mask(df, min_speed_mps: float = DEFAULT_MIN_SPEED_MPS):
+    speed = df["mean_speed_mps"].astype(float).fillna(-np.inf)
+    return (df["outcome"] == "ok") & (speed >= float(min_speed_mps))
+
+
+def swept_params(df) -> list[str]:
+    return [c for c in PARAM_ORDER if c in df and df[c].dropna().nunique() > 1]
+
+
+def _fmt(v, name=None):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.4g}"
+
+
+def stable_region(df, stable, params) -> dict:
+    out = {}
+    for p in params:
+        col = df[p].astype(float).round(10)
+        vals = sorted(col.dropna().unique())
+        per = {}
+        for v in vals:
+            m = col == v
+            n = int(m.sum())
+            per[float(v)] = {"n": n, "stable": int((stable & m).sum()),
+                             "fraction": float((stable & m).sum() / n) if n else 0.0,
+                             "ik_failed": int(((df["outcome"] == "ik_failed") & m).sum())}
+        sv = sorted(col[stable].dropna().unique())
+        out[p] = {"values": [float(v) for v in vals], "per_value": per,
+                  "low": float(sv[0]) if sv else None, "high": float(sv[-1]) if sv else None,
+                  "stable_values": [float(v) for v in sv]}
+    return out
+
+
+def compare_table_v(region: dict) -> list[dict]:
+    """Every bound of our region that differs from the paper's Table V."""
+    diffs = []
+    for p, (lo, hi) in paper.TABLE_V.items():
+        r = region.get(p)
+        name = paper.LABELS[p][0]
+        if r is None:
+            diffs.append({"param": p, "what": "not swept", "paper": [lo, hi], "ours": None,
+                          "text": f"{name}: not swept here (paper {lo:g}-{hi:g})"})
+            continue
+        if r["low"] is None:
+            diffs.append({"param": p, "what": "no stable gait", "paper": [lo, hi], "ours": None,
+                          "text": f"{name}: no stable value at all (paper {lo:g}-{hi:g})"})
+            continue
+        for which, ours, theirs in (("low", r["low"], lo), ("high", r["high"], hi)):
+            if not math.isclose(ours, theirs, rel_tol=1e-6, abs_tol=1e-9):
+                tested = theirs in [round(v, 10) for v in r["values"]] or any(
+                    math.isclose(theirs, v, rel_tol=1e-6) for v in r["values"])
+                diffs.append({"param": p, "what": which, "paper": theirs, "ours": ours,
+                              "paper_value_in_grid": tested,
+                              "text": f"{name}: {which} bound {ours:g} vs paper {theirs:g}"
+                                      + ("" if tested else " (paper's bound is not a grid value)")})
+        holes = [v for v in r["values"] if r["low"] <= v <= r["high"] and v not in r["stable_values"]]
+        if holes:
+            diffs.append({"param": p, "what": "holes", "paper": [lo, hi], "ours": holes,
+                          "text": f"{name}: no stable gait at {', '.join(f'{v:g}' for v in holes)} "
+                                  f"inside our region"})
+    return diffs
+
+
+def heatmap(df, stable, a: str, b: str, path: Path, min_speed: float) -> str:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xa = df[a].astype(float).round(10)
+    xb = df[b].astype(float).round(10)
+    va, vb = sorted(xa.dropna().unique()), sorted(xb.dropna().unique())
+    frac = np.full((len(vb), len(va)), np.nan)
+    best = np.full((len(vb), len(va)), np.nan)
+    speed = df["mean_speed_mps"].astype(float)
+    for i, y in enumerate(vb):
+        for j, x in enumerate(va):
+            m = (xa == x) & (xb == y)
+            n = int(m.sum())
+            if n:
+                frac[i, j] = float((stable & m).sum()) / n
+                s = speed[stable & m]
+                if len(s):
+                    best[i, j] = float(s.max())
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for ax, data, title, cmap in ((axs[0], frac, "fraction stable", "viridis"),
+                                  (axs[1], best, "best stable speed [m/s]", "magma")):
+        im = ax.imshow(data, origin="lower", aspect="auto", cmap=cmap,
+                       vmin=0 if cmap == "viridis" else None, vmax=1 if cmap == "viridis" else None)
+        ax.set_xticks(range(len(va)), [f"{v:g}" for v in va], rotation=45)
+        ax.set_yticks(range(len(vb)), [f"{v:g}" for v in vb])
+        la, ua = paper.LABELS.get(a, (a, ""))
+        lb, ub = paper.LABELS.get(b, (b, ""))
+        ax.set_xlabel(f"{la} [{ua}]")
+        ax.set_ylabel(f"{lb} [{ub}]")
+        ax.set_title(title)
+        for i in range(len(vb)):
+            for j in range(len(va)):
+                if np.isfinite(data[i, j]):
+                    ax.text(j, i, f"{data[i, j]:.2f}", ha="center", va="center", fontsize=7,
+                            color="w" if (data[i, j] < 0.5 * np.nanmax(data) if np.nanmax(data) > 0 else True) else "k")
+        fig.colorbar(im, ax=ax)
+    fig.suptitle(f"{la} vs {lb}: over all other parameters (stable = ok and v >= {min_speed:g} m/s)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def make_report(results, outdir, min_speed_mps: float | None = None, top: int = 10,
+                heatmaps: bool = True) -> dict:
+    """Write ``report.md``, ``report.json`` and ``heatmap_<a>__<b>.png`` to ``outdir``."""
+    min_speed = DEFAULT_MIN_SPEED_MPS if min_speed_mps is None else float(min_speed_mps)
+    df = read_results(results)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    if len(df) == 0:
+        raise ValueError(f"{results}: no result rows")
+    stable = stable_mask(df, min_speed)
+    params = swept_params(df)
+    region = stable_region(df, stable, params)
+    diffs = compare_table_v(region)
+    outcomes = df["outcome"].value_counts().to_dict()
+
+    st = df[stable].copy()
+    st["speed"] = st["mean_speed_mps"].astype(float)
+    bl = st["speed_bl_per_s"].astype(float) if "speed_bl_per_s" in st else None
+    st["bl_s"] = bl.where(bl.notna(), st["speed"] / BODY_LENGTH_M) if bl is not None else st["speed"] / BODY_LENGTH_M
+    fastest = st.sort_values(["speed", "key"], ascending=[False, True]).head(top)
+    pcols = [c for c in PARAM_ORDER if c in df and df[c].notna().any()]
+    fast_rows = [{**{c: (None if _nan(r[c]) else float(r[c])) for c in pcols},
+                  "mean_speed_mps": float(r["speed"]), "speed_bl_per_s": float(r["bl_s"]),
+                  "key": r["key"]} for _, r in fastest.iterrows()]
+
+    maps = []
+    if heatmaps:
+        for a, b in combinations(params, 2):
+            maps.append(heatmap(df, stable, a, b, out / f"heatmap_{a}__{b}.png", min_speed))
+
+    md = _markdown(results, df, stable, params, region, diffs, outcomes, fast_rows, pcols, maps,
+                   min_speed)
+    (out / "report.md").write_text(md)
+    doc = {"results": str(results), "rows": int(len(df)), "stable": int(stable.sum()),
+           "min_speed_mps": min_speed, "outcomes": {k: int(v) for k, v in outcomes.items()},
+           "stable_region": region, "table_v": {k: list(v) for k, v in paper.TABLE_V.items()},
+           "differences": diffs, "fastest": fast_rows, "heatmaps": [Path(m).name for m in maps]}
+    (out / "report.json").write_text(json.dumps(doc, indent=2, sort_keys=True, default=float))
+    doc["markdown"] = md
+    return doc
+
+
+def _nan(v):
+    try:
+        return v is None or not math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return True
+
+
+def _markdown(results, df, stable, params, region, diffs, outcomes, fast_rows, pcols, maps, min_speed):
+    L = [f"# Sweep report: {results}", ""]
+    L.append(f"{len(df)} trials, {int(stable.sum())} stable "
+             f"(outcome ok and mean speed >= {min_speed:g} m/s). Outcomes: "
+             + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())) + ".")
+    L += ["", "## Stable region (Table V form)", "",
+          "| parameter | tested values | stable region (ours) | Table V | stable fraction per value |",
+          "|---|---|---|---|---|"]
+    for p in params:
+        r = region[p]
+        name, unit = paper.LABELS.get(p, (p, ""))
+        tv = paper.TABLE_V.get(p)
+        ours = "none" if r["low"] is None else f"{r['low']:g} - {r['high']:g} {unit}"
+        fr = " ".join(f"{v:g}:{d['fraction']:.2f}" for v, d in r["per_value"].items())
+        L.append(f"| {name} (`{p}`) | {', '.join(f'{v:g}' for v in r['values'])} | {ours} | "
+                 f"{'-' if tv is None else f'{tv[0]:g} - {tv[1]:g} {unit}'} | {fr} |")
+    L += ["", "## Differences from Table V", ""]
+    if diffs:
+        L += [f"- {d['text']}" for d in diffs]
+    else:
+        L.append("- none: every bound matches Table V")
+    ik = df[df["outcome"] == "ik_failed"]
+    if len(ik):
+        L += ["", f"## Inverse-kinematics failures ({len(ik)})", ""]
+        for p in params:
+            c = ik[p].astype(float).round(10).value_counts().sort_index()
+            L.append(f"- {paper.LABELS.get(p, (p,))[0]}: " + ", ".join(f"{v:g}: {n}" for v, n in c.items()))
+    L += ["", f"## Fastest stable gaits (top {len(fast_rows)})", ""]
+    if fast_rows:
+        hdr = [paper.LABELS.get(c, (c,))[0] for c in pcols]
+        L.append("| " + " | ".join(hdr + ["speed [m/s]", "speed [BL/s]", "key"]) + " |")
+        L.append("|" + "---|" * (len(hdr) + 3))
+        for r in fast_rows:
+            L.append("| " + " | ".join(_fmt(r[c]) for c in pcols)
+                     + f" | {r['mean_speed_mps']:.3f} | {r['speed_bl_per_s']:.2f} | `{r['key']}` |")
+    else:
+        L.append("no stable gait")
+    if maps:
+        L += ["", "## Heatmaps", ""]
+        L += [f"![{Path(m).stem}]({Path(m).name})" for m in maps]
+    L.append("")
+    return "\n".join(L)
