@@ -21,6 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'recorder = soft_quad_analysis.recorder_node:main',
+            'soft_quad_analysis = soft_quad_analysis.cli:main',
         ],
     },
 )

@@ -1,0 +1,240 @@
+"""Locomotion and energy figures of one run (ROS-free core, numpy only).
+
+Every equation of the analysis is here:
+
+* speed, path length, yaw rate and turn radius from the planar odometry path
+  (Sec. V-C/V-D of the paper estimate them from the XY displacement);
+* angular speed per turn radius, the Table VII figure;
+* pneumatic power and energy, eq. (26): ``E = int_0^t P_in Vdot dt``;
+* cost of transport ``CoT = E / (m g d)`` (Sec. V-G, ref. [58]);
+* energy saving of a run against a baseline, eq. (27):
+  ``E_saving[%] = (E_baseline - E_run) / E_baseline * 100``.
+
+Choices where the paper is ambiguous (documented, tested):
+
+* **Units of Table VII.** The paper prints "rad/ms" and, in the conclusion,
+  "rad per turn radius per second". We read it as omega / lambda in
+  rad m^-1 s^-1 (the values 2.36 at lambda = 0.40 m and 1.16 at 0.60 m give
+  omega * lambda ~ 0.38-0.42 m/s, the robot's straight speed), not rad per
+  millisecond.
+* **Which turn radius.** The figure is reported twice: with the commanded
+  lambda (``gait_command.turn_radius_m``, as the paper's table columns) and
+  with the measured radius ``lambda_meas = path length / |total yaw change|``
+  (exact on a circular arc, insensitive to where the arc starts).
+* **Pressure convention of eq. (26).** The paper multiplies the reading of a
+  gauge pressure sensor (SMC PSE530, 0-1 MPa gauge) by the flow sensor's
+  reading at ANR standard conditions. ``sensor_msgs/FluidPressure`` is an
+  *absolute* pressure by its definition, so the supply pressure on
+  ``supply/pressure`` is converted to gauge as ``p - p_ambient`` with
+  ``p_ambient = 101325 Pa`` unless told otherwise. The flow is taken as
+  ``SupplyFlow.flow`` [m^3/s ANR] unchanged. Negative gauge values are kept
+  (they would show a sensor problem rather than be hidden).
+* **Integration.** Trapezoidal rule over the flow samples, the supply
+  pressure linearly interpolated onto the flow stamps (held constant outside
+  its range). Samples are ordered by stamp; repeated stamps are dropped.
+* **Speed.** ``mean speed = path length / duration`` (path length = sum of
+  planar steps of the odometry position); the net-displacement speed is
+  given too. Body lengths per second use L_M = 0.32 m (Table II) unless
+  given.
+* **Energy from ``energy`` (EnergyState).** It counts since the monitor's
+  last reset; the run's energy is the sum of its increments, a decrease being
+  taken as a reset (the value after it counts from zero).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+G = 9.80665                     # standard gravity [m/s^2]
+P_AMBIENT_PA = 101325.0         # standard atmosphere [Pa]
+BODY_LENGTH_M = 0.32            # L_M, Table II
+ROBOT_MASS_KG = 0.85            # M, Table II (without supply tubes)
+MIN_TURN_YAW_RAD = math.radians(10.0)  # below this total yaw change the run is "straight"
+
+
+class MetricsError(ValueError):
+    """The data cannot give the requested figure."""
+
+
+def _clean_series(t, *cols):
+    """Sort by t, drop non-finite rows and repeated stamps; returns arrays."""
+    t = np.asarray(t, dtype=float)
+    arrs = [np.asarray(c, dtype=float) for c in cols]
+    ok = np.isfinite(t)
+    for a in arrs:
+        ok &= np.all(np.isfinite(a.reshape(len(t), -1)), axis=1)
+    t = t[ok]
+    arrs = [a[ok] for a in arrs]
+    order = np.argsort(t, kind='stable')
+    t = t[order]
+    arrs = [a[order] for a in arrs]
+    if len(t):
+        keep = np.concatenate([[True], np.diff(t) > 0])
+        t = t[keep]
+        arrs = [a[keep] for a in arrs]
+    return (t, *arrs)
+
+
+def yaw_from_quaternion(x, y, z, w):
+    """Yaw (rotation about +z, REP-103) of quaternions (x, y, z, w) [rad]."""
+    x, y, z, w = (np.asarray(v, dtype=float) for v in (x, y, z, w))
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@dataclass
+class PathMetrics:
+    duration_s: float
+    path_length_m: float
+    net_displacement_m: float
+    mean_speed_mps: float
+    net_speed_mps: float
+    yaw_change_rad: float
+    yaw_rate_radps: float
+    turn_radius_measured_m: float | None
+    angular_speed_per_turn_radius_measured: float | None  # rad m^-1 s^-1
+    samples: int
+
+
+def path_metrics(t, x, y, yaw) -> PathMetrics:
+    """Planar path figures of an odometry trajectory (t [s], x, y [m], yaw [rad])."""
+    t, x, y, yaw = _clean_series(t, x, y, yaw)
+    if len(t) < 2:
+        raise MetricsError(f'need at least 2 odometry samples with distinct stamps, got {len(t)}')
+    dur = float(t[-1] - t[0])
+    steps = np.hypot(np.diff(x), np.diff(y))
+    length = float(steps.sum())
+    net = float(math.hypot(x[-1] - x[0], y[-1] - y[0]))
+    uyaw = np.unwrap(yaw)
+    dyaw = float(uyaw[-1] - uyaw[0])
+    radius = None
+    per_r = None
+    yaw_rate = dyaw / dur
+    if abs(dyaw) >= MIN_TURN_YAW_RAD and length > 0:
+        radius = length / abs(dyaw)
+        per_r = abs(yaw_rate) / radius
+    return PathMetrics(dur, length, net, length / dur, net / dur, dyaw, yaw_rate, radius, per_r,
+                       len(t))
+
+
+def angular_speed_per_turn_radius(yaw_rate_radps: float, turn_radius_m: float) -> float:
+    """|omega| / |lambda| [rad m^-1 s^-1], the Table VII figure (see module notes)."""
+    if not math.isfinite(turn_radius_m) or turn_radius_m == 0:
+        raise MetricsError('turn radius must be finite and non-zero')
+    return abs(yaw_rate_radps) / abs(turn_radius_m)
+
+
+def gauge_from_absolute(p_abs_pa, p_ambient_pa: float = P_AMBIENT_PA):
+    """Gauge pressure [Pa] from absolute pressure [Pa]."""
+    return np.asarray(p_abs_pa, dtype=float) - p_ambient_pa
+
+
+def pneumatic_power(p_in_gauge_pa, flow_m3ps):
+    """Integrand of eq. (26): P = P_in * Vdot [W] (gauge pressure x flow at ANR)."""
+    return np.asarray(p_in_gauge_pa, dtype=float) * np.asarray(flow_m3ps, dtype=float)
+
+
+@dataclass
+class EnergyResult:
+    energy_j: float
+    mean_power_w: float
+    duration_s: float
+    samples: int
+    t: np.ndarray
+    power_w: np.ndarray
+    source: str
+    convention: str
+
+
+def _trapz(y, x) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x))) if len(x) > 1 else 0.0
+
+
+def energy_eq26(t_p, p_gauge_pa, t_q, flow_m3ps) -> EnergyResult:
+    """Eq. (26) from supply pressure samples (t_p, gauge Pa) and flow samples (t_q, m^3/s)."""
+    t_p, p = _clean_series(t_p, p_gauge_pa)
+    t_q, q = _clean_series(t_q, flow_m3ps)
+    if len(t_p) < 1 or len(t_q) < 2:
+        raise MetricsError(f'need supply pressure (got {len(t_p)}) and >= 2 flow samples '
+                           f'(got {len(t_q)}) with finite values')
+    p_at_q = np.interp(t_q, t_p, p)
+    power = pneumatic_power(p_at_q, q)
+    e = _trapz(power, t_q)
+    dur = float(t_q[-1] - t_q[0])
+    return EnergyResult(e, e / dur if dur > 0 else 0.0, dur, len(t_q), t_q, power,
+                        'supply/pressure+supply/flow (eq. 26)', 'gauge')
+
+
+def energy_from_counter(t, energy_j, power_w=None, convention: str = '') -> EnergyResult:
+    """Energy over the run from a since-reset energy counter (EnergyState.energy)."""
+    if power_w is None:
+        t, e = _clean_series(t, energy_j)
+        pw = np.full(len(t), np.nan)
+    else:
+        t, e, pw = _clean_series(t, energy_j, power_w)
+    if len(t) < 2:
+        raise MetricsError(f'need >= 2 energy samples, got {len(t)}')
+    d = np.diff(e)
+    inc = np.where(d >= 0, d, e[1:])  # a decrease is a reset: the new value counts from 0
+    total = float(inc.sum())
+    dur = float(t[-1] - t[0])
+    return EnergyResult(total, total / dur if dur > 0 else 0.0, dur, len(t), t, pw,
+                        'energy (EnergyState)', convention)
+
+
+def cost_of_transport(energy_j: float, mass_kg: float, distance_m: float, g: float = G):
+    """CoT = E / (m g d) [-]; None when the distance is 0."""
+    if mass_kg <= 0 or not math.isfinite(mass_kg):
+        raise MetricsError(f'mass must be positive and finite, got {mass_kg}')
+    if distance_m <= 0:
+        return None
+    return energy_j / (mass_kg * g * distance_m)
+
+
+def energy_saving_percent(e_baseline_j: float, e_run_j: float) -> float:
+    """Eq. (27): (E_baseline - E_run) / E_baseline * 100 (the paper's baseline: crawling)."""
+    if not (math.isfinite(e_baseline_j) and math.isfinite(e_run_j)):
+        raise MetricsError('energies must be finite')
+    if e_baseline_j == 0:
+        raise MetricsError('baseline energy is 0: eq. (27) undefined')
+    return (e_baseline_j - e_run_j) / e_baseline_j * 100.0
+
+
+@dataclass
+class GaitEstimate:
+    frequency_hz: float | None
+    duty_cycle: float | None
+    body_phi_mean_rad: float | None
+    body_theta_mean_rad: float | None
+    samples: int
+
+
+def gait_from_limb_curves(t, phase, stance, phi_body, theta_body) -> GaitEstimate:
+    """Gait figures measured from ``limb_curves``.
+
+    ``phase`` is t/tau mod 1, so f = (unwrapped phase change) / time; the duty
+    cycle D = t_s / tau (eq. 15) is the fraction of samples in stance,
+    averaged over the four limbs (samples are taken as uniformly spaced).
+    """
+    t = np.asarray(t, dtype=float)
+    phase = np.asarray(phase, dtype=float)
+    stance = np.asarray(stance, dtype=float).reshape(len(t), -1) if len(t) else np.zeros((0, 4))
+    n = len(t)
+    if n < 2:
+        return GaitEstimate(None, None, None, None, n)
+    order = np.argsort(t, kind='stable')
+    t, phase, stance = t[order], phase[order], stance[order]
+    ok = np.isfinite(phase) & np.isfinite(t)
+    freq = None
+    if ok.sum() >= 2:
+        d = np.diff(phase[ok])
+        d = np.where(d < -0.5, d + 1.0, d)   # wrap 1 -> 0
+        dur = t[ok][-1] - t[ok][0]
+        if dur > 0:
+            freq = float(d.sum() / dur)
+    duty = float(np.mean(stance)) if stance.size else None
+    pb = np.asarray(phi_body, dtype=float)
+    tb = np.asarray(theta_body, dtype=float)
+    return GaitEstimate(freq, duty, float(np.nanmean(pb)) if pb.size else None,
+                        float(np.nanmean(tb)) if tb.size else None, n)

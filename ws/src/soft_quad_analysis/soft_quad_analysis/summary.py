@@ -1,0 +1,421 @@
+"""Run summaries and comparisons from bags (ROS-free; rosbags + numpy).
+
+Where the figures come from (topic names relative to ``--namespace``, default
+``/``; a topic with the expected type whose name ends in the same relative
+name is used if the exact name is absent):
+
+* motion: ``odom`` (nav_msgs/Odometry), planar pose -> :func:`metrics.path_metrics`;
+* energy: ``energy`` (EnergyState) when present and in the gauge convention,
+  else recomputed from ``supply/pressure`` (FluidPressure, absolute -> gauge)
+  and ``supply/flow`` (SupplyFlow) with eq. (26); both are reported when both
+  are available (``--energy-source`` forces one);
+* gait parameters: the effective values of the ``gait_command`` messages
+  (GaitCommand; 0 means "keep" for frequency, stride radius, duty cycle,
+  x_d and delta_t, so commands are folded in order), the figures measured
+  from ``limb_curves`` (frequency from the phase, duty cycle from the stance
+  flags, body bending phi_B), and the bag's ``custom_data`` entries whose
+  key starts with ``soft_quad.`` (the recorder's ``metadata`` parameter, e.g.
+  ``soft_quad.gait=trot``, for runs whose gait was set by parameters);
+* time: a message's ``header.stamp`` when it has one that is non-zero (the
+  time the sample is for; sim time in simulation), else the bag's receive
+  (log) time. ``--time-source log`` uses the log time throughout.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from . import bagio, metrics
+
+T_ODOM = ('odom', 'nav_msgs/msg/Odometry')
+T_ENERGY = ('energy', 'soft_quad_msgs/msg/EnergyState')
+T_PRESSURE = ('supply/pressure', 'sensor_msgs/msg/FluidPressure')
+T_FLOW = ('supply/flow', 'soft_quad_msgs/msg/SupplyFlow')
+T_GAIT = ('gait_command', 'soft_quad_msgs/msg/GaitCommand')
+T_LIMB = ('limb_curves', 'soft_quad_msgs/msg/LimbCurves')
+T_PMA = ('pma_pressures', 'soft_quad_msgs/msg/PmaPressures')
+T_CMD = ('cmd_vel', 'geometry_msgs/msg/Twist')
+
+GAIT_NAMES = {0: 'stand', 1: 'trot', 2: 'crawl'}
+
+
+def resolve_topic(available: dict[str, str], rel: str, msgtype: str, namespace: str = '/'):
+    """Absolute topic name in the bag for relative name ``rel`` (None if absent)."""
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    exact = f'{ns}/{rel}'
+    if exact in available and available[exact] == msgtype:
+        return exact
+    cands = [n for n, t in available.items() if t == msgtype and (n == '/' + rel or n.endswith('/' + rel))]
+    return cands[0] if len(cands) == 1 else None
+
+
+def _stamp(msg, log_ns: int, time_source: str) -> float:
+    if time_source == 'header':
+        h = getattr(msg, 'header', None)
+        if h is not None and (h.stamp.sec or h.stamp.nanosec):
+            return h.stamp.sec + h.stamp.nanosec * 1e-9
+    return log_ns * 1e-9
+
+
+class BagData:
+    """Decoded messages of the topics the analysis needs, read in one pass."""
+
+    def __init__(self, path, namespace: str = '/', time_source: str = 'header',
+                 topics: list[tuple[str, str]] | None = None, extra_topics: bool = False):
+        if time_source not in ('header', 'log'):
+            raise ValueError(f"time_source must be 'header' or 'log', got {time_source!r}")
+        self.path = Path(path)
+        self.custom_data = bagio.bag_custom_data(self.path)
+        reader = bagio.open_reader(self.path)
+        try:
+            self.available = {c.topic: c.msgtype for c in reader.connections}
+            self.counts: dict[str, int] = {}
+            for c in reader.connections:
+                self.counts[c.topic] = self.counts.get(c.topic, 0) + c.msgcount
+            self.start_ns = reader.start_time
+            self.end_ns = reader.end_time
+            self.storage = ','.join(sorted({p.suffix.lstrip('.') for p in self.path.iterdir()
+                                            if p.suffix in ('.mcap', '.db3')})) \
+                if self.path.is_dir() else self.path.suffix.lstrip('.')
+            wanted = topics or [T_ODOM, T_ENERGY, T_PRESSURE, T_FLOW, T_GAIT, T_LIMB]
+            self.names: dict[str, str | None] = {
+                rel: resolve_topic(self.available, rel, typ, namespace) for rel, typ in wanted}
+            sel = {n for n in self.names.values() if n}
+            conns = [c for c in reader.connections if c.topic in sel]
+            self.msgs: dict[str, list] = {rel: [] for rel, _ in wanted}
+            back = {v: k for k, v in self.names.items() if v}
+            self.undecodable: dict[str, str] = {}
+            for conn, log_ns, raw in reader.messages(connections=conns):
+                rel = back[conn.topic]
+                try:
+                    m = reader.deserialize(raw, conn.msgtype)
+                except Exception as exc:  # noqa: BLE001 - a bad record must not stop the analysis
+                    self.undecodable.setdefault(conn.topic, str(exc))
+                    continue
+                self.msgs[rel].append((_stamp(m, log_ns, time_source), log_ns, m))
+        finally:
+            reader.close()
+
+    def has(self, rel: str) -> bool:
+        return bool(self.msgs.get(rel))
+
+
+def _finite_or_none(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def fold_gait_commands(cmds) -> dict | None:
+    """Effective gait settings after applying GaitCommand messages in order."""
+    if not cmds:
+        return None
+    eff: dict = {}
+    for _, _, m in cmds:
+        eff['gait'] = GAIT_NAMES.get(int(m.gait), f'unknown({int(m.gait)})')
+        for f in ('frequency_hz', 'stride_radius_m', 'duty_cycle', 'x_d_m', 'delta_t_s'):
+            v = float(getattr(m, f))
+            if math.isfinite(v) and v > 0:
+                eff[f] = v
+        for f in ('turn_radius_m', 'omega_d_rad'):
+            v = float(getattr(m, f))
+            if math.isfinite(v):
+                eff[f] = v
+    eff['commands'] = len(cmds)
+    return eff
+
+
+def summarize(path, *, namespace: str = '/', time_source: str = 'header',
+              body_length_m: float = metrics.BODY_LENGTH_M, mass_kg: float | None = None,
+              p_ambient_pa: float = metrics.P_AMBIENT_PA, pressure_is_gauge: bool = False,
+              energy_source: str = 'auto') -> dict:
+    """The summary of one bag as a JSON-serialisable dict (SI units unless a key says so)."""
+    for name, v in (('body_length_m', body_length_m), ('p_ambient_pa', p_ambient_pa)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f'{name} must be positive and finite, got {v}')
+    if mass_kg is not None and not (math.isfinite(mass_kg) and mass_kg > 0):
+        raise ValueError(f'mass_kg must be positive and finite, got {mass_kg}')
+    if energy_source not in ('auto', 'energy', 'eq26'):
+        raise ValueError(f"energy_source must be auto, energy or eq26, got {energy_source!r}")
+    d = BagData(path, namespace, time_source)
+    out: dict = {
+        'bag': str(d.path),
+        'storage': d.storage,
+        'bag_duration_s': max(0, d.end_ns - d.start_ns) * 1e-9 if d.counts else 0.0,
+        'start_time_ns': int(d.start_ns) if d.counts else None,
+        'topics': {n: {'type': d.available[n], 'count': d.counts[n]} for n in sorted(d.available)},
+        'topics_used': {k: v for k, v in d.names.items() if v},
+        'time_source': time_source,
+        'warnings': [],
+    }
+    for t, err in d.undecodable.items():
+        out['warnings'].append(f'{t}: some messages could not be decoded ({err})')
+
+    # -- motion ----------------------------------------------------------------
+    motion = None
+    if d.has('odom'):
+        od = d.msgs['odom']
+        t = np.array([s for s, _, _ in od])
+        x = np.array([m.pose.pose.position.x for _, _, m in od])
+        y = np.array([m.pose.pose.position.y for _, _, m in od])
+        q = np.array([[m.pose.pose.orientation.x, m.pose.pose.orientation.y,
+                       m.pose.pose.orientation.z, m.pose.pose.orientation.w] for _, _, m in od])
+        yaw = metrics.yaw_from_quaternion(*q.T)
+        try:
+            pm = metrics.path_metrics(t, x, y, yaw)
+            motion = asdict(pm)
+            motion['speed_cmps'] = pm.mean_speed_mps * 100.0
+            motion['speed_body_lengths_per_s'] = pm.mean_speed_mps / body_length_m
+            motion['net_speed_cmps'] = pm.net_speed_mps * 100.0
+            motion['body_length_m'] = body_length_m
+            motion['turn_direction'] = ('straight' if pm.turn_radius_measured_m is None else
+                                        'left' if pm.yaw_change_rad > 0 else 'right')
+        except metrics.MetricsError as exc:
+            out['warnings'].append(f'motion: {exc}')
+    else:
+        out['warnings'].append('motion: no odom topic in the bag')
+
+    # -- gait --------------------------------------------------------------------
+    gait: dict = {'commanded': fold_gait_commands(d.msgs.get('gait_command')),
+                  'metadata': {k: v for k, v in d.custom_data.items() if k.startswith('soft_quad.')
+                               and not k.startswith('soft_quad.recorder.')}}
+    if d.has('limb_curves'):
+        lc = d.msgs['limb_curves']
+        ge = metrics.gait_from_limb_curves(
+            [s for s, _, _ in lc], [m.phase for _, _, m in lc],
+            np.array([np.asarray(m.stance, dtype=float) for _, _, m in lc]),
+            [m.phi[4] for _, _, m in lc], [m.theta[4] for _, _, m in lc])
+        gait['measured'] = {k: _finite_or_none(v) if k != 'samples' else v
+                            for k, v in asdict(ge).items()}
+    out['gait'] = gait
+
+    if motion is not None:
+        lam = (gait['commanded'] or {}).get('turn_radius_m')
+        motion['turn_radius_commanded_m'] = lam if lam else None
+        motion['angular_speed_per_turn_radius_commanded'] = (
+            metrics.angular_speed_per_turn_radius(motion['yaw_rate_radps'], lam) if lam else None)
+    out['motion'] = motion
+
+    # -- energy ------------------------------------------------------------------
+    energy: dict = {}
+    e_topic = e_eq26 = None
+    conv = ''
+    m_used = mass_kg
+    if d.has('energy'):
+        em = d.msgs['energy']
+        conv = em[-1][2].convention
+        if m_used is None and em[-1][2].mass > 0 and math.isfinite(em[-1][2].mass):
+            m_used = float(em[-1][2].mass)
+        try:
+            e_topic = metrics.energy_from_counter([s for s, _, _ in em], [m.energy for _, _, m in em],
+                                                  [m.power for _, _, m in em], conv)
+        except metrics.MetricsError as exc:
+            out['warnings'].append(f'energy topic: {exc}')
+    if d.has('supply/pressure') and d.has('supply/flow'):
+        pr, fl = d.msgs['supply/pressure'], d.msgs['supply/flow']
+        p = np.array([m.fluid_pressure for _, _, m in pr])
+        pg = p if pressure_is_gauge else metrics.gauge_from_absolute(p, p_ambient_pa)
+        try:
+            e_eq26 = metrics.energy_eq26([s for s, _, _ in pr], pg, [s for s, _, _ in fl],
+                                         [m.flow for _, _, m in fl])
+        except metrics.MetricsError as exc:
+            out['warnings'].append(f'eq. (26): {exc}')
+    if m_used is None:
+        m_used = metrics.ROBOT_MASS_KG
+    if energy_source == 'energy':
+        primary = e_topic
+    elif energy_source == 'eq26':
+        primary = e_eq26
+    else:
+        primary = e_topic if (e_topic is not None and conv == 'gauge') else (e_eq26 or e_topic)
+    if primary is not None:
+        dist = motion['path_length_m'] if motion else 0.0
+        energy = {
+            'source': primary.source, 'convention': primary.convention,
+            'energy_j': primary.energy_j, 'mean_power_w': primary.mean_power_w,
+            'duration_s': primary.duration_s, 'mass_kg': m_used,
+            'cost_of_transport': metrics.cost_of_transport(primary.energy_j, m_used, dist),
+            'energy_topic_j': e_topic.energy_j if e_topic else None,
+            'energy_topic_convention': conv or None,
+            'energy_eq26_j': e_eq26.energy_j if e_eq26 else None,
+            'p_ambient_pa': None if pressure_is_gauge else p_ambient_pa,
+        }
+        if primary.convention not in ('gauge', ''):
+            out['warnings'].append(f'energy uses the {primary.convention!r} convention, not gauge')
+    else:
+        out['warnings'].append('energy: neither an energy topic nor supply/pressure + supply/flow')
+    out['energy'] = energy or None
+    out['duration_s'] = (motion['duration_s'] if motion else
+                         energy.get('duration_s') if energy else out['bag_duration_s'])
+    rec = {k[len('soft_quad.recorder.'):]: v for k, v in d.custom_data.items()
+           if k.startswith('soft_quad.recorder.')}
+    if rec:
+        out['recorder'] = rec
+    return out
+
+
+def _fmt(v, spec='.3f', unit=''):
+    if v is None:
+        return 'n/a'
+    if isinstance(v, float):
+        return f'{v:{spec}}{unit}'
+    return f'{v}{unit}'
+
+
+def format_summary(s: dict) -> str:
+    """Human-readable text of :func:`summarize`'s result."""
+    lines = [f"bag: {s['bag']}  (storage {s['storage']}, {s['bag_duration_s']:.2f} s, "
+             f"{sum(t['count'] for t in s['topics'].values())} messages on {len(s['topics'])} topics)"]
+    m = s.get('motion')
+    lines.append(f"duration: {_fmt(s.get('duration_s'), '.2f', ' s')}")
+    if m:
+        lines += [
+            f"speed: {m['speed_cmps']:.2f} cm/s = {m['speed_body_lengths_per_s']:.3f} body lengths/s "
+            f"(L = {m['body_length_m']:.2f} m); net-displacement speed {m['net_speed_cmps']:.2f} cm/s",
+            f"path length: {m['path_length_m']:.3f} m (net displacement {m['net_displacement_m']:.3f} m)",
+            f"yaw rate: {m['yaw_rate_radps']:.4f} rad/s (total yaw {m['yaw_change_rad']:.3f} rad, "
+            f"{m['turn_direction']})",
+            f"turn radius: measured {_fmt(m['turn_radius_measured_m'], '.3f', ' m')}, "
+            f"commanded {_fmt(m.get('turn_radius_commanded_m'), '.3f', ' m')}",
+            f"angular speed per turn radius: measured "
+            f"{_fmt(m['angular_speed_per_turn_radius_measured'], '.3f', ' rad/(m s)')}, commanded "
+            f"{_fmt(m.get('angular_speed_per_turn_radius_commanded'), '.3f', ' rad/(m s)')}",
+        ]
+    e = s.get('energy')
+    if e:
+        lines += [
+            f"energy: {e['energy_j']:.2f} J [{e['source']}, {e['convention'] or '?'} convention]"
+            + (f"; eq. (26) recomputed {e['energy_eq26_j']:.2f} J" if e['energy_eq26_j'] is not None
+               and 'eq. 26' not in e['source'] else ''),
+            f"mean power: {e['mean_power_w']:.3f} W over {e['duration_s']:.2f} s",
+            f"cost of transport: {_fmt(e['cost_of_transport'], '.3f')} (m = {e['mass_kg']:.3f} kg)",
+        ]
+    g = s.get('gait') or {}
+    if g.get('commanded'):
+        c = g['commanded']
+        lines.append('gait (commanded): ' + ', '.join(f'{k}={_fmt(v, ".3g")}' for k, v in c.items()))
+    if g.get('measured'):
+        c = g['measured']
+        lines.append('gait (from limb_curves): ' + ', '.join(f'{k}={_fmt(v, ".3g")}' for k, v in c.items()))
+    if g.get('metadata'):
+        lines.append('gait (bag metadata): ' + ', '.join(f'{k}={v}' for k, v in g['metadata'].items()))
+    if s.get('recorder'):
+        lines.append('recorder: ' + ', '.join(f'{k}={v}' for k, v in sorted(s['recorder'].items())))
+    for w in s.get('warnings', []):
+        lines.append(f'warning: {w}')
+    return '\n'.join(lines)
+
+
+def run_label(s: dict) -> str:
+    g = s.get('gait') or {}
+    md = g.get('metadata') or {}
+    return md.get('soft_quad.label') or Path(s['bag']).name
+
+
+def compare(summaries: list[dict], baseline: int = 0, per_distance: bool = False) -> dict:
+    """Runs side by side and each run's eq. (27) saving against ``summaries[baseline]``.
+
+    ``per_distance`` compares energy per metre travelled (E/d) instead of E,
+    for runs that did not cover the same distance (the paper's runs all cover
+    3.0 m, so eq. (27) on E is the default).
+    """
+    if not summaries:
+        raise ValueError('nothing to compare')
+    if not 0 <= baseline < len(summaries):
+        raise ValueError(f'baseline index {baseline} out of range 0..{len(summaries) - 1}')
+
+    def figure(s):
+        e = (s.get('energy') or {}).get('energy_j')
+        if e is None:
+            return None
+        if per_distance:
+            d = (s.get('motion') or {}).get('path_length_m') or 0.0
+            return e / d if d > 0 else None
+        return e
+
+    base = figure(summaries[baseline])
+    rows = []
+    for i, s in enumerate(summaries):
+        m, e, g = s.get('motion') or {}, s.get('energy') or {}, s.get('gait') or {}
+        c = g.get('commanded') or {}
+        meas = g.get('measured') or {}
+        f = figure(s)
+        saving = None
+        if base is not None and f is not None and base != 0:
+            saving = metrics.energy_saving_percent(base, f)
+        rows.append({
+            'run': run_label(s), 'bag': s['bag'], 'baseline': i == baseline,
+            'gait': c.get('gait') or g.get('metadata', {}).get('soft_quad.gait'),
+            'frequency_hz': c.get('frequency_hz', meas.get('frequency_hz')),
+            'duty_cycle': c.get('duty_cycle', meas.get('duty_cycle')),
+            'duration_s': s.get('duration_s'), 'speed_cmps': m.get('speed_cmps'),
+            'speed_body_lengths_per_s': m.get('speed_body_lengths_per_s'),
+            'path_length_m': m.get('path_length_m'), 'yaw_rate_radps': m.get('yaw_rate_radps'),
+            'energy_j': e.get('energy_j'), 'energy_convention': e.get('convention'),
+            'mean_power_w': e.get('mean_power_w'), 'cost_of_transport': e.get('cost_of_transport'),
+            'energy_per_m_jpm': (e['energy_j'] / m['path_length_m']
+                                 if e.get('energy_j') is not None and m.get('path_length_m') else None),
+            'energy_saving_percent': saving,
+        })
+    convs = {r['energy_convention'] for r in rows if r['energy_convention']}
+    warnings = [f'runs use different energy conventions: {sorted(convs)}'] if len(convs) > 1 else []
+    if base is None:
+        warnings.append('baseline has no energy figure: no savings')
+    return {'baseline': baseline, 'per_distance': per_distance,
+            'saving_definition': 'eq. (27): (E_baseline - E_run) / E_baseline * 100'
+                                 + (' on E/d' if per_distance else ''),
+            'runs': rows, 'warnings': warnings}
+
+
+def format_compare(c: dict) -> str:
+    cols = [('run', 'run', 's'), ('gait', 'gait', 's'), ('f[Hz]', 'frequency_hz', '.2f'),
+            ('D', 'duty_cycle', '.2f'), ('t[s]', 'duration_s', '.1f'), ('v[cm/s]', 'speed_cmps', '.2f'),
+            ('v[BL/s]', 'speed_body_lengths_per_s', '.3f'), ('d[m]', 'path_length_m', '.2f'),
+            ('E[J]', 'energy_j', '.1f'), ('P[W]', 'mean_power_w', '.2f'),
+            ('CoT', 'cost_of_transport', '.3f'), ('E/d[J/m]', 'energy_per_m_jpm', '.1f'),
+            ('saving[%]', 'energy_saving_percent', '.1f')]
+    table = [[h for h, _, _ in cols]]
+    for r in c['runs']:
+        row = []
+        for _, k, spec in cols:
+            v = r.get(k)
+            row.append('n/a' if v is None else (format(v, spec) if not isinstance(v, str) else v))
+        if r['baseline']:
+            row[-1] = 'baseline'
+        table.append(row)
+    w = [max(len(r[i]) for r in table) for i in range(len(cols))]
+    lines = ['  '.join(cell.ljust(w[i]) if i < 2 else cell.rjust(w[i]) for i, cell in enumerate(r))
+             for r in table]
+    lines.append(f"energy saving: {c['saving_definition']}")
+    lines += [f'warning: {x}' for x in c['warnings']]
+    return '\n'.join(lines)
+
+
+def _sanitize(o):
+    if isinstance(o, dict):
+        return {k: _sanitize(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_sanitize(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    return o
+
+
+def to_json(obj) -> str:
+    """Strict JSON (non-finite numbers become null)."""
+    obj = _sanitize(obj)
+
+    def default(o):
+        if isinstance(o, (np.floating, np.integer)):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, Path):
+            return str(o)
+        raise TypeError(type(o))
+    return json.dumps(obj, indent=2, default=default, allow_nan=False)
