@@ -87,9 +87,10 @@ def gait_params_fields(point: dict) -> dict:
     """The full GaitParams of a grid point: its values over the defaults, so a
     point that leaves a field out and one that gives the default value share
     one key."""
-    from .grid import GAIT_FIELDS
-    out = {k: v for k, v in gait_defaults().items() if k in GAIT_FIELDS}
-    out.update({k: v for k, v in point.items() if k in GAIT_FIELDS})
+    from .grid import known_fields
+    fields = known_fields()
+    out = {k: v for k, v in gait_defaults().items() if k in fields}
+    out.update({k: v for k, v in point.items() if k in fields})
     return out
 
 
@@ -126,7 +127,7 @@ def _run(point: dict, settings: dict) -> dict:
     from soft_quad_gait.gaits import GaitParams
 
     try:
-        params = GaitParams(**gp)
+        params = GaitParams.from_dict(gp) if hasattr(GaitParams, "from_dict") else GaitParams(**gp)
     except (TypeError, ValueError) as e:
         return {"outcome": "invalid", "message": f"GaitParams rejected {gp}: {e}"}
     config = None

@@ -69,11 +69,29 @@ class GridError(ValueError):
     """A grid definition that cannot be used; the message says why."""
 
 
+_KNOWN: dict | None = None
+
+
+def known_fields() -> dict:
+    """GaitParams field -> type: the contract's fields plus any the installed
+    gait library adds (e.g. ``direction``, ``heel_offset_m``)."""
+    global _KNOWN
+    if _KNOWN is None:
+        _KNOWN = dict(GAIT_FIELDS)
+        try:
+            from soft_quad_gait.gaits import GaitParams
+            for k, v in GaitParams().to_dict().items():
+                _KNOWN.setdefault(k, str if isinstance(v, str) else float)
+        except Exception:
+            pass
+    return _KNOWN
+
+
 def canonical_name(name: str) -> str:
     name = str(name).strip()
     name = ALIASES.get(name, name)
-    if name not in GAIT_FIELDS:
-        raise GridError(f"unknown gait parameter {name!r}; known: {sorted(GAIT_FIELDS)} "
+    if name not in known_fields():
+        raise GridError(f"unknown gait parameter {name!r}; known: {sorted(known_fields())} "
                         f"(aliases {sorted(ALIASES)})")
     return name
 
@@ -91,7 +109,7 @@ def _finite_float(name: str, v: Any) -> float:
 
 
 def _value(name: str, v: Any):
-    if GAIT_FIELDS.get(name, float) is str:
+    if known_fields().get(name, float) is str:
         if not isinstance(v, str) or not v:
             raise GridError(f"{name}: expected a non-empty string, got {v!r}")
         return v
@@ -157,6 +175,9 @@ class GridSpec:
         dt = d.get("delta_t") or {}
         if not isinstance(dt, dict):
             raise GridError("delta_t must be a mapping like {mode: eq20, k_minus_d: 0.333}")
+        if str(dt.get("mode", "grid")).strip().lower() == "eq20" and (
+                "delta_t_s" in g.axes or "delta_t_s" in g.fixed):
+            raise GridError("delta_t mode eq20 derives delta_t_s: remove it from axes/fixed")
         g.set_delta_t(dt.get("mode", "grid"), k=dt.get("k"), k_minus_d=dt.get("k_minus_d"))
         g.validate()
         return g
