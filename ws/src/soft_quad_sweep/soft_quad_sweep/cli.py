@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from .grid import GridError, GridSpec, apply_cli_overrides
+from .storage import ResultFileError, format_for
 
 
 def _positive_float(s):
@@ -132,6 +133,7 @@ def cmd_grid(args) -> int:
 def cmd_run(args) -> int:
     from .executor import run_sweep
 
+    format_for(args.output)  # fail before any work on a bad name
     grid = build_grid(args)
     settings = trial_settings(args)
     backend = args.backend or ("dask" if args.scheduler else "process")
@@ -236,7 +238,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         return args.func(args)
-    except (GridError, ValueError) as e:
+    except (GridError, ValueError, ResultFileError) as e:
         print(f"soft_quad_sweep: error: {e}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as e:

@@ -1,0 +1,97 @@
+"""CLI bad input -> exit 2 with a clear message; the optimiser (real trials)
+is reproducible with a seed and writes a gait_generator parameter YAML."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+sys.path.insert(0, str(Path(__file__).parent))
+from sweep_helpers import env, sweep_cmd  # noqa: E402
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["run", "-o", "x.csv", "--axis", "f=nan"], "not finite"),
+    (["run", "-o", "x.csv", "--axis", "f=inf"], "not finite"),
+    (["run", "-o", "x.csv", "--axis", "warp=1"], "unknown gait parameter"),
+    (["run", "-o", "x.csv", "--axis", "rho"], "NAME=VALUES"),
+    (["run", "-o", "x.csv", "--axis", "rho=1:2"], "start:stop:count"),
+    (["run", "-o", "x.txt"], "unknown result format"),
+    (["run", "-o", "x.csv", "--duration", "-1"], "must be a finite number > 0"),
+    (["run", "-o", "x.csv", "--duration", "nan"], "must be a finite number > 0"),
+    (["run", "-o", "x.csv", "-j", "0"], "must be >= 1"),
+    (["run", "-o", "x.csv", "--grid", "missing.yaml"], "cannot read grid file"),
+    (["run", "-o", "x.csv", "--k", "0.5", "--k-minus-d", "0.3"], "either k or k_minus_d"),
+    (["report", "missing.csv"], "no result rows"),
+    (["optimise", "--bound", "rho=0.1:0.05"], "must be below"),
+    (["optimise", "--bound", "rho=a:b"], "not a number"),
+])
+def test_bad_input_exits_2_with_message(tmp_path, args, msg):
+    p = subprocess.run(sweep_cmd(*args), capture_output=True, text=True, env=env(), cwd=tmp_path,
+                       timeout=60)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert msg in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_python_dash_m_and_grid_listing(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "soft_quad_sweep", "grid"], capture_output=True,
+                       text=True, env=env(), timeout=60)
+    assert p.returncode == 0 and p.stdout.startswith("6125 points"), p.stdout + p.stderr
+    p = subprocess.run(sweep_cmd("grid", "--delta-t-mode", "eq20", "--axis", "rho=0.06",
+                                 "--axis", "D=0.2", "--axis", "x_d=0.1", "--list",
+                                 "--write", tmp_path / "g.yaml"),
+                       capture_output=True, text=True, env=env(), timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("7 points") and '"k": 0.533333333333' in p.stdout
+    assert yaml.safe_load((tmp_path / "g.yaml").read_text())["delta_t"]["mode"] == "eq20"
+
+
+def test_corrupt_results_report(tmp_path):
+    f = tmp_path / "r.csv"
+    f.write_text("not,a,result\n1,2,3\n")
+    p = subprocess.run(sweep_cmd("report", f), capture_output=True, text=True, env=env(), timeout=60)
+    assert p.returncode == 2 and "no result rows" in p.stderr
+
+
+def test_optimise_speed_reproducible_and_yaml(tmp_path):
+    pytest.importorskip("soft_quad_sim.trial", reason="simulator trial API not available")
+    from soft_quad_sweep.optimise import optimise
+
+    kw = dict(objective="speed", n_trials=6, seed=3, settings={"duration_s": 1.0},
+              workers=2, progress=False,
+              bounds={"stride_radius_m": (0.05, 0.07), "frequency_hz": (0.7, 0.95)},
+              fixed={"duty_cycle": 0.2, "x_d_m": 0.1, "delta_t_s": 0.42})
+    a = optimise(output_yaml=tmp_path / "a.yaml", **kw)
+    b = optimise(output_yaml=tmp_path / "b.yaml", workdir=tmp_path / "wd", **kw)
+    pa = [t.params for t in a["study"].trials]
+    pb = [t.params for t in b["study"].trials]
+    assert pa == pb                                          # same seed -> same trials
+    assert [t.value for t in a["study"].trials] == [t.value for t in b["study"].trials]
+    assert (tmp_path / "wd" / "trials.csv").exists()
+    if a["best"] is None:
+        pytest.skip("no stable trot among 6 one-second trials: nothing to write")
+    ya = yaml.safe_load((tmp_path / "a.yaml").read_text())
+    assert ya == yaml.safe_load((tmp_path / "b.yaml").read_text())
+    rp = ya["gait_generator"]["ros__parameters"]
+    assert rp["gait"] == "trot" and 0.05 <= rp["stride_radius_m"] <= 0.07
+    assert 0.7 <= rp["frequency_hz"] <= 0.95 and rp["duty_cycle"] == 0.2
+    from soft_quad_gait.gaits import Gait, GaitParams
+    Gait(GaitParams(**rp))  # the written gait is a valid gait
+
+
+def test_optimise_cot_runs(tmp_path):
+    pytest.importorskip("soft_quad_sim.trial", reason="simulator trial API not available")
+    pytest.importorskip("soft_quad_pneumatics.energy")
+    from soft_quad_sweep.optimise import optimise
+
+    r = optimise(objective="cot", n_trials=3, seed=1, settings={"duration_s": 1.0}, workers=1,
+                 progress=False, fixed={"duty_cycle": 0.2, "x_d_m": 0.1, "delta_t_s": 0.42},
+                 bounds={"stride_radius_m": (0.05, 0.07), "frequency_hz": (0.7, 0.95)},
+                 output_yaml=tmp_path / "cot.yaml")
+    vals = [t.value for t in r["study"].trials]
+    assert len(vals) == 3 and all(v > 0 for v in vals)
+    for row in r["rows"]:
+        if row["outcome"] == "ok":
+            assert row["energy_j"] > 0  # the supply model was driven
