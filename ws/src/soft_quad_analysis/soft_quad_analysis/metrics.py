@@ -64,7 +64,10 @@ def _clean_series(t, *cols):
     arrs = [np.asarray(c, dtype=float) for c in cols]
     ok = np.isfinite(t)
     for a in arrs:
-        ok &= np.all(np.isfinite(a.reshape(len(t), -1)), axis=1)
+        if len(a) != len(t):
+            raise MetricsError(f'series of unequal length: {len(t)} stamps, {len(a)} values')
+        if len(t):
+            ok &= np.all(np.isfinite(a.reshape(len(t), -1)), axis=1)
     t = t[ok]
     arrs = [a[ok] for a in arrs]
     order = np.argsort(t, kind='stable')

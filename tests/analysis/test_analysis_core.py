@@ -1,0 +1,286 @@
+"""Analysis core and CLI on synthetic bags with known answers (no ROS graph needed)."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import an_synth as S  # noqa: E402
+from soft_quad_analysis import bagio, metrics, msgdefs
+from soft_quad_analysis import summary as SM
+from soft_quad_analysis.cli import main as cli_main
+
+M, G = 0.85, 9.80665
+
+
+@pytest.fixture(scope='module')
+def ts():
+    return S.store()
+
+
+@pytest.fixture(scope='module')
+def straight_bag(tmp_path_factory, ts):
+    p = tmp_path_factory.mktemp('b') / 'straight'
+    s = S.straight_run(ts)
+    s['gait_command'] = [(0.0, S.gait_msg(ts, 1, f=0.8, rho=0.06, duty=0.2, xd=0.1, dt=0.42)),
+                         (5.0, S.gait_msg(ts, 1, f=0.0, duty=0.0))]  # 0 = keep
+    s['limb_curves'] = [(t, S.limb_msg(ts, t, (0.8 * t) % 1.0, [((0.8 * t) % 1.0) < 0.2] * 4))
+                        for t in np.arange(0, 10, 0.01)]
+    return S.write_bag(p, s, custom_data={'soft_quad.label': 'trot_opt', 'soft_quad.terrain': 'flat'})
+
+
+def test_constant_velocity_speed_energy_cot(straight_bag):
+    s = SM.summarize(straight_bag)
+    m = s['motion']
+    assert m['speed_cmps'] == pytest.approx(40.0, rel=1e-9)
+    assert m['speed_body_lengths_per_s'] == pytest.approx(0.4 / 0.32, rel=1e-9)
+    assert m['path_length_m'] == pytest.approx(4.0, rel=1e-9)
+    assert m['yaw_rate_radps'] == pytest.approx(0.0, abs=1e-12)
+    assert m['turn_direction'] == 'straight' and m['turn_radius_measured_m'] is None
+    assert s['duration_s'] == pytest.approx(10.0)
+    e = s['energy']
+    # eq. (26), gauge: 325 kPa x 1e-4 m^3/s x 10 s
+    assert e['source'].startswith('supply') and e['convention'] == 'gauge'
+    assert e['energy_j'] == pytest.approx(325.0, rel=1e-9)
+    assert e['mean_power_w'] == pytest.approx(32.5, rel=1e-9)
+    assert e['cost_of_transport'] == pytest.approx(325.0 / (M * G * 4.0), rel=1e-9)
+    g = s['gait']
+    assert g['commanded']['gait'] == 'trot' and g['commanded']['frequency_hz'] == 0.8
+    assert g['commanded']['duty_cycle'] == 0.2 and g['commanded']['commands'] == 2
+    assert g['measured']['frequency_hz'] == pytest.approx(0.8, rel=1e-3)
+    assert g['measured']['duty_cycle'] == pytest.approx(0.2, abs=0.01)
+    assert g['metadata'] == {'soft_quad.label': 'trot_opt', 'soft_quad.terrain': 'flat'}
+    txt = SM.format_summary(s)
+    assert '40.00 cm/s' in txt and '1.250 body lengths/s' in txt and '325.00 J' in txt
+
+
+def test_energy_topic_preferred_and_reset(tmp_path, ts):
+    s = S.straight_run(ts, with_energy_topic=True)
+    # the monitor is reset at t = 5 s: counter restarts from 0
+    s['energy'] = [(t, S.energy_msg(ts, t, 32.5 * (t if t < 5 else t - 5.0), 32.5)) for t, _ in s['energy']]
+    r = SM.summarize(S.write_bag(tmp_path / 'e', s))
+    assert r['energy']['source'] == 'energy (EnergyState)'
+    assert r['energy']['energy_j'] == pytest.approx(325.0 - 32.5 * 0.02, rel=1e-9)  # one step lost at reset
+    assert r['energy']['energy_eq26_j'] == pytest.approx(325.0, rel=1e-9)
+    r2 = SM.summarize(tmp_path / 'e', energy_source='eq26')
+    assert r2['energy']['energy_j'] == pytest.approx(325.0, rel=1e-9)
+
+
+def test_energy_topic_non_gauge_falls_back_to_eq26(tmp_path, ts):
+    s = S.straight_run(ts, with_energy_topic=True)
+    s['energy'] = [(t, S.energy_msg(ts, t, 99.0 * t, 99.0, conv='absolute')) for t, _ in s['energy']]
+    r = SM.summarize(S.write_bag(tmp_path / 'e', s))
+    assert r['energy']['convention'] == 'gauge' and r['energy']['energy_j'] == pytest.approx(325.0)
+    assert r['energy']['energy_topic_convention'] == 'absolute'
+
+
+@pytest.mark.parametrize('left', [True, False])
+def test_circle_angular_speed_per_turn_radius(tmp_path, ts, left):
+    R, v = 0.5, 0.4
+    s = S.circle_run(ts, R, v, left=left)
+    s['gait_command'] = [(0.0, S.gait_msg(ts, 1, f=0.8, lam=R if left else -R))]
+    r = SM.summarize(S.write_bag(tmp_path / 'c', s))
+    m = r['motion']
+    w = v / R
+    assert m['yaw_rate_radps'] == pytest.approx(w if left else -w, rel=1e-6)
+    assert m['turn_radius_measured_m'] == pytest.approx(R, rel=1e-3)  # chords of a circle
+    assert m['angular_speed_per_turn_radius_measured'] == pytest.approx(w / R, rel=1e-3)
+    assert m['angular_speed_per_turn_radius_commanded'] == pytest.approx(w / R, rel=1e-6)
+    assert m['turn_direction'] == ('left' if left else 'right')
+    assert r['energy'] is None and any('energy' in x for x in r['warnings'])
+
+
+def test_table_vii_units_reading():
+    # 2.36 rad/(m s) at lambda = 0.40 m is omega = 0.944 rad/s, i.e. v ~ 0.38 m/s: the speed scale
+    assert metrics.angular_speed_per_turn_radius(0.944, 0.40) == pytest.approx(2.36)
+    with pytest.raises(metrics.MetricsError):
+        metrics.angular_speed_per_turn_radius(1.0, 0.0)
+
+
+def test_eq27_against_paper_tables():
+    # Table VIII trotting_1 2.14 kJ vs Table IX crawling (0.5 Hz, omega_d = 0) 3.89 kJ -> 45.0 % (Table X)
+    assert metrics.energy_saving_percent(3.89, 2.14) == pytest.approx(45.0, abs=0.05)
+    assert metrics.energy_saving_percent(5.70, 2.14) == pytest.approx(62.5, abs=0.05)
+    with pytest.raises(metrics.MetricsError):
+        metrics.energy_saving_percent(0.0, 1.0)
+    with pytest.raises(metrics.MetricsError):
+        metrics.energy_saving_percent(float('nan'), 1.0)
+
+
+def test_compare_cli_eq27(tmp_path, ts, capsys):
+    # crawl: 3890 J baseline; trot: 2140 J (constant power over 10 s)
+    crawl = S.write_bag(tmp_path / 'crawl', S.straight_run(ts, v=0.1, q=3890.0 / 325000.0 / 10.0),
+                        custom_data={'soft_quad.label': 'crawl'})
+    trot = S.write_bag(tmp_path / 'trot', S.straight_run(ts, v=0.4, q=2140.0 / 325000.0 / 10.0),
+                       custom_data={'soft_quad.label': 'trot'})
+    assert cli_main(['compare', str(trot), str(crawl), '--baseline', str(crawl), '--json']) == 0
+    c = json.loads(capsys.readouterr().out)
+    assert c['baseline'] == 1
+    trow, crow = c['runs']
+    assert crow['baseline'] and crow['energy_saving_percent'] == pytest.approx(0.0)
+    assert trow['energy_saving_percent'] == pytest.approx(45.0, abs=0.05)
+    assert cli_main(['compare', str(trot), str(crawl), '--baseline', '1']) == 0
+    txt = capsys.readouterr().out
+    assert 'baseline' in txt and '45.0' in txt and 'eq. (27)' in txt
+    # per distance: crawl 3890/1 J/m, trot 2140/4 J/m
+    c2 = SM.compare([SM.summarize(trot), SM.summarize(crawl)], 1, per_distance=True)
+    assert c2['runs'][0]['energy_saving_percent'] == pytest.approx((3890 - 535) / 3890 * 100, rel=1e-6)
+
+
+def test_path_metrics_drop_nonfinite():
+    t = np.array([0, 1, 2, 3, 4.0])
+    x = np.array([0, 1, np.nan, 3, 4.0])
+    pm = metrics.path_metrics(t, x, np.zeros(5), np.zeros(5))
+    assert pm.path_length_m == pytest.approx(4.0) and pm.samples == 4
+    with pytest.raises(metrics.MetricsError):
+        metrics.path_metrics([0.0], [0.0], [0.0], [0.0])
+    with pytest.raises(metrics.MetricsError):
+        metrics.cost_of_transport(1.0, float('nan'), 1.0)
+    assert metrics.cost_of_transport(1.0, 1.0, 0.0) is None
+
+
+def test_energy_eq26_interpolates_pressure():
+    tq = np.linspace(0, 10, 101)
+    tp = np.array([0.0, 10.0])
+    e = metrics.energy_eq26(tp, [0.0, 200000.0], tq, np.full(101, 1e-4))  # linear ramp
+    assert e.energy_j == pytest.approx(0.5 * 200000 * 1e-4 * 10, rel=1e-9)
+    with pytest.raises(metrics.MetricsError):
+        metrics.energy_eq26([], [], tq, tq)
+
+
+def test_sqlite3_and_ros2bag_mcap_layouts(tmp_path, ts):
+    s = S.straight_run(ts)
+    a = SM.summarize(S.write_bag(tmp_path / 'sq', s, storage='sqlite3'))
+    b = SM.summarize(S.write_mcap_like_ros2bag(tmp_path / 'r2', s))
+    for r in (a, b):
+        assert r['motion']['speed_cmps'] == pytest.approx(40.0)
+        assert r['energy']['energy_j'] == pytest.approx(325.0)
+    assert a['storage'] == 'db3' and b['storage'] == 'mcap'
+
+
+def test_export_csv(straight_bag, tmp_path):
+    from soft_quad_analysis.export import export_bag
+    files = export_bag(straight_bag, tmp_path / 'csv')
+    assert set(files) == {'/odom', '/supply/pressure', '/supply/flow', '/gait_command', '/limb_curves'}
+    import csv
+    rows = list(csv.DictReader(open(files['/odom'])))
+    assert len(rows) == 501
+    assert float(rows[100]['pose.pose.position.x']) == pytest.approx(0.4 * 2.0)
+    assert 'pose.covariance.35' in rows[0]
+    lc = list(csv.DictReader(open(files['/limb_curves'])))
+    assert lc[0]['stance.0'] == 'True' and float(lc[0]['phi.4']) == 0.0
+    assert (tmp_path / 'csv' / 'supply__flow.csv').exists()
+
+
+def test_plot_pngs(straight_bag, tmp_path):
+    assert cli_main(['plot', str(straight_bag), '-o', str(tmp_path / 'p')]) == 0
+    for name in ('path_xy.png', 'speed_power.png', 'limb_curves.png', 'pressures.png'):
+        data = (tmp_path / 'p' / name).read_bytes()
+        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 5000
+
+
+def test_cli_module_and_console_script(straight_bag, tmp_path):
+    import sqtest
+    out = subprocess.run([sys.executable, '-m', 'soft_quad_analysis', 'summary', str(straight_bag), '--json'],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)['motion']['speed_cmps'] == pytest.approx(40.0)
+    exe = sqtest.ws_exe('soft_quad_analysis', 'soft_quad_analysis')
+    out = subprocess.run([str(exe), 'summary', str(straight_bag)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and 'cm/s' in out.stdout, out.stderr
+
+
+def test_cli_bad_input(tmp_path, capsys):
+    assert cli_main(['summary', str(tmp_path / 'nope')]) == 1
+    assert 'no such bag' in capsys.readouterr().err
+    (tmp_path / 'empty').mkdir()
+    assert cli_main(['summary', str(tmp_path / 'empty')]) == 1
+    assert 'recover' in capsys.readouterr().err
+    (tmp_path / 'junk').mkdir()
+    (tmp_path / 'junk' / 'metadata.yaml').write_text(': not yaml [')
+    assert cli_main(['summary', str(tmp_path / 'junk')]) == 1
+    for bad in (['summary', 'x', '--mass-kg', 'nan'], ['summary', 'x', '--body-length-m', '-1'],
+                ['summary', 'x', '--p-ambient-pa', 'inf'], ['frobnicate']):
+        with pytest.raises(SystemExit) as ei:
+            cli_main(bad)
+        assert ei.value.code == 2
+
+
+def test_summary_tolerates_nan_messages(tmp_path, ts):
+    s = S.straight_run(ts)
+    s['odom'][10] = (s['odom'][10][0], S.odom_msg(ts, s['odom'][10][0], float('nan'), 0.0, 0.0))
+    s['supply/flow'][3] = (s['supply/flow'][3][0], S.flow_msg(ts, s['supply/flow'][3][0], float('inf')))
+    r = SM.summarize(S.write_bag(tmp_path / 'n', s))
+    assert r['motion']['speed_cmps'] == pytest.approx(40.0)
+    assert r['energy']['energy_j'] == pytest.approx(325.0)
+    json.loads(SM.to_json(r))  # strict JSON
+
+
+def test_full_definition_format_and_hash():
+    d = msgdefs.full_definition('soft_quad_msgs/msg/LimbCurves')
+    assert d.startswith(msgdefs.msg_text('soft_quad_msgs/msg/LimbCurves'))
+    assert ('=' * 80 + '\nMSG: std_msgs/msg/Header\n') in d
+    assert ('=' * 80 + '\nMSG: builtin_interfaces/msg/Time\n') in d
+    from rosbags.typesys import Stores, get_typestore
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    assert msgdefs.type_hash('nav_msgs/msg/Odometry') == jazzy.hash_rihs01('nav_msgs/msg/Odometry')
+    types = bagio.split_full_definition(d, 'soft_quad_msgs/msg/LimbCurves')
+    assert set(types) >= {'soft_quad_msgs/msg/LimbCurves', 'std_msgs/msg/Header', 'builtin_interfaces/msg/Time'}
+    with pytest.raises(msgdefs.MsgDefError):
+        msgdefs.msg_file('no_such_pkg/msg/Nope')
+    with pytest.raises(msgdefs.MsgDefError):
+        msgdefs.normalize_type('bad type')
+
+
+def test_writer_chunk_bound_and_recover(tmp_path, ts):
+    """Simulated crash: copy the files while the writer is open (what SIGKILL leaves)."""
+    chunk = 8192
+    w = bagio.BagWriter(tmp_path / 'live', chunk_size_bytes=chunk, fsync=False)
+    c = w.add_topic('/odom', 'nav_msgs/msg/Odometry', [bagio.make_qos()])
+    sizes = []
+    for k in range(2000):
+        data = ts.serialize_cdr(S.odom_msg(ts, k * 0.01, k * 0.001, 0.0, 0.0), 'nav_msgs/msg/Odometry')
+        sizes.append(len(data))
+        w.write(c, 10**9 + k * 10**7, data)
+        if k == 999:
+            w.flush()
+    # the Python file buffer is not on disk either: flush only what close_chunk wrote
+    w._writer.storage.bio.flush()
+    shutil.copytree(tmp_path / 'live', tmp_path / 'crashed')
+    w.close()
+    assert not (tmp_path / 'crashed' / 'metadata.yaml').exists()
+    with pytest.raises(bagio.BagError):
+        bagio.open_reader(tmp_path / 'crashed')
+    rep = bagio.recover_bag(tmp_path / 'crashed')
+    assert rep.output == tmp_path / 'crashed-recovered'
+    lost = 2000 - rep.messages
+    rec_size = sizes[0] + 31  # message record overhead (opcode, length, channel, seq, 2 stamps)
+    assert 0 <= lost <= chunk // sizes[0] + 1
+    assert lost * rec_size <= chunk + rec_size
+    r = bagio.open_reader(rep.output)
+    ks = [round(r.deserialize(raw, cn.msgtype).pose.pose.position.x * 1000) for cn, _, raw in r.messages()]
+    r.close()
+    assert ks == list(range(rep.messages))  # a complete, ordered prefix
+    with pytest.raises(bagio.BagError):
+        bagio.recover_bag(tmp_path / 'crashed')  # output exists: refuse
+
+
+def test_recover_cli(tmp_path, ts, capsys):
+    w = bagio.BagWriter(tmp_path / 'k', chunk_size_bytes=4096, fsync=False)
+    c = w.add_topic('/supply/flow', 'soft_quad_msgs/msg/SupplyFlow', [bagio.make_qos(reliable=False)])
+    for k in range(300):
+        w.write(c, 10**9 + k, ts.serialize_cdr(S.flow_msg(ts, k, 1e-5 * k), 'soft_quad_msgs/msg/SupplyFlow'))
+    w.flush()
+    shutil.copytree(tmp_path / 'k', tmp_path / 'k2')
+    w.close()
+    assert cli_main(['recover', str(tmp_path / 'k2'), '-o', str(tmp_path / 'fixed')]) == 0
+    assert 'recovered 300 messages' in capsys.readouterr().out
+    r = bagio.open_reader(tmp_path / 'fixed')
+    conn = r.connections[0]
+    assert conn.ext.offered_qos_profiles[0].reliability.name == 'BEST_EFFORT'
+    assert conn.digest == msgdefs.type_hash('soft_quad_msgs/msg/SupplyFlow')
+    r.close()
