@@ -1,0 +1,11 @@
+# ROS parameters of the sim node (ros2 run soft_quad_sim sim --ros-args --params-file config/sim.yaml)
+sim:
+  ros__parameters:
+    real_time_factor: 1.0
+    gui: false
+    config_file: ""          # a SimConfig YAML such as config/soft_quad.yaml; "" = defaults
+    time_step_s: 0.004166666666666667
+    state_every_n_steps: 4
+    actuator_lag_s: 0.0
+    record_path: ""
+    record_fps: 15.0

@@ -1,0 +1,26 @@
+# SimConfig (Table II + model/solver settings), SI units; load with SimConfig.from_yaml
+sim:
+  module_length_m: 0.24
+  module_radius_m: 0.02
+  module_mass_kg: 0.15
+  discs_per_module: 8
+  bending_stiffness_nm_per_rad: 1.18
+  damping_n_per_m: 730.0
+  bending_damping_nms_per_rad: 0.005
+  phi_max_rad: 3.141592653589793
+  body_length_m: 0.32
+  body_width_m: 0.54
+  body_height_m: 0.04
+  robot_mass_kg: 0.85
+  friction: 0.6
+  friction_boost: 1.08
+  restitution: 0.0
+  gravity_mps2: 9.81
+  actuator_lag_s: 0.0
+  time_step_s: 0.004166666666666667
+  solver_iterations: 10
+  disc_inertia_scale: 50.0
+  coupler_inertia_scale: 50.0
+  control_mode: spring
+  fall_tilt_rad: 1.0471975511965976
+  fall_height_m: 0.0

@@ -1,0 +1,273 @@
+"""ROS 2 node ``sim``: the PyBullet soft quadruped on a simulated clock.
+
+Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
+(rosgraph_msgs/Clock) after every physics step, and every
+``state_every_n_steps`` steps ``odom`` (nav_msgs/Odometry, odom -> base_link,
+REP-105; twist in base_link), ``joint_states`` (sensor_msgs/JointState) and
+``foot_contacts`` (soft_quad_msgs/FootContacts). Service ``reset``
+(std_srvs/Trigger) puts the robot back into its start pose; the clock keeps
+running forward (other nodes on use_sim_time never see time jump back).
+
+The stepping loop runs on a steady (wall) clock timer: the simulator is the
+time source, so it must not wait for /clock itself. ``real_time_factor``
+paces the simulation (1 = real time, 0 = as fast as possible).
+
+NaN / infinite / out-of-range curves are rejected with a (throttled) warning;
+the robot keeps the last valid command. ``record_path`` (``.gif``, or
+``.mp4`` when imageio-ffmpeg is installed) writes a headless TinyRenderer
+video of the run, closed on shutdown.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from builtin_interfaces.msg import Time as TimeMsg
+from rosgraph_msgs.msg import Clock as ClockMsg
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from soft_quad_msgs.msg import FootContacts, LimbCurves
+
+from .config import SimConfig
+from .engine import QuadrupedSim, SimError, validate_curves
+
+
+def _stamp(t: float) -> TimeMsg:
+    sec = int(math.floor(t))
+    return TimeMsg(sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+
+
+def _quat_to_matrix(q) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim")
+
+        def fdesc(text, lo, hi):
+            return ParameterDescriptor(description=text, floating_point_range=[
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
+
+        self.declare_parameter("real_time_factor", 1.0, fdesc("sim s per wall s; 0 = as fast as possible", 0.0, 1000.0))
+        self.declare_parameter("gui", False, ParameterDescriptor(description="PyBullet GUI instead of DIRECT (needs a display)", read_only=True))
+        self.declare_parameter("config_file", "", ParameterDescriptor(description="SimConfig YAML ('' = Table II defaults)", read_only=True))
+        self.declare_parameter("time_step_s", 1.0 / 240.0, fdesc("physics time step [s]", 1e-4, 0.02))
+        self.declare_parameter("state_every_n_steps", 4, ParameterDescriptor(
+            description="publish odom/joint_states/foot_contacts every n steps",
+            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
+        self.declare_parameter("actuator_lag_s", 0.0, fdesc("first-order actuator lag [s]; 0 = off", 0.0, 10.0))
+        self.declare_parameter("record_path", "", ParameterDescriptor(description="write a video/GIF of the run here ('' = off)", read_only=True))
+        self.declare_parameter("record_fps", 15.0, fdesc("video frames per simulated second", 1.0, 60.0))
+        self.declare_parameter("record_width", 320, ParameterDescriptor(integer_range=[IntegerRange(from_value=16, to_value=1920, step=1)]))
+        self.declare_parameter("record_height", 240, ParameterDescriptor(integer_range=[IntegerRange(from_value=16, to_value=1080, step=1)]))
+        gp = self.get_parameter
+        cfg_file = gp("config_file").value
+        try:
+            cfg = SimConfig.from_yaml(cfg_file) if cfg_file else SimConfig()
+            cfg.time_step_s = float(gp("time_step_s").value)
+            cfg.actuator_lag_s = float(gp("actuator_lag_s").value)
+            cfg.validate()
+        except Exception as e:
+            raise SystemExit(f"sim: bad configuration: {e}")
+        self.sim = QuadrupedSim(cfg, gui=bool(gp("gui").value))
+        self.rtf = float(gp("real_time_factor").value)
+        self.every = int(gp("state_every_n_steps").value)
+        self.add_on_set_parameters_callback(self._on_params)
+
+        self.clock_offset = 0.0      # sim time before the last reset
+        self.sim_time = 0.0
+        self.n_rejected = 0
+        self._last_warn = 0.0
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
+        self.pub_odom = self.create_publisher(Odometry, "odom", 10)
+        self.pub_js = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_fc = self.create_publisher(FootContacts, "foot_contacts", 10)
+        self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 10)
+        self.create_service(Trigger, "reset", self._on_reset)
+
+        self.writer = None
+        self.record_path = gp("record_path").value
+        self.record_dt = 1.0 / float(gp("record_fps").value)
+        self.next_frame_t = 0.0
+        if self.record_path:
+            self._open_writer()
+
+        self.wall0 = time.monotonic()
+        self.sim0 = 0.0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(0.002, self._tick, clock=self._steady)
+        self.get_logger().info(
+            f"sim ready: dt = {cfg.time_step_s:.5f} s, real_time_factor = {self.rtf:g}, "
+            f"{'GUI' if self.sim.gui else 'DIRECT'}")
+
+    # -- parameters / inputs -------------------------------------------------
+    def _on_params(self, params):
+        for p in params:
+            if p.name == "real_time_factor":
+                v = float(p.value)
+                if not (math.isfinite(v) and v >= 0):
+                    return SetParametersResult(successful=False, reason="real_time_factor must be >= 0")
+                self.rtf = v
+                self.wall0 = time.monotonic()
+                self.sim0 = self.sim_time
+            elif p.name == "state_every_n_steps":
+                self.every = int(p.value)
+            elif p.name in ("time_step_s", "actuator_lag_s", "record_fps"):
+                return SetParametersResult(successful=False, reason=f"{p.name} can only be set at start-up")
+        return SetParametersResult(successful=True)
+
+    def _on_curves(self, msg: LimbCurves):
+        try:
+            th, ph = validate_curves(list(msg.theta), list(msg.phi), self.sim.config.phi_max_rad)
+            self.sim.set_curves(th, ph)
+        except ValueError as e:
+            self.n_rejected += 1
+            now = time.monotonic()
+            if now - self._last_warn > 1.0:
+                self._last_warn = now
+                self.get_logger().warning(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
+                                          f"valid command: {e}")
+
+    def _on_reset(self, request, response):
+        try:
+            self.clock_offset = self.sim_time
+            self.sim.reset()
+            response.success = True
+            response.message = f"robot reset to the start pose at sim time {self.sim_time:.3f} s"
+        except Exception as e:  # pragma: no cover
+            response.success = False
+            response.message = f"reset failed: {e}"
+        return response
+
+    # -- stepping ------------------------------------------------------------
+    def _tick(self):
+        dt = self.sim.time_step_s
+        t_start = time.monotonic()
+        if self.rtf > 0:
+            target = self.sim0 + (t_start - self.wall0) * self.rtf
+            n = int((target - self.sim_time) / dt)
+            if n > int(0.25 / dt):      # fell far behind (e.g. too slow): do not try to catch up
+                self.sim0 = self.sim_time
+                self.wall0 = t_start
+                n = int(0.25 / dt)
+        else:
+            n = 10 ** 9
+        k = 0
+        while k < n:
+            try:
+                self.sim.step(1)
+            except SimError as e:
+                self.get_logger().error(f"simulation unstable ({e}); resetting the robot")
+                self.sim.reset()
+            k += 1
+            self.sim_time = self.clock_offset + self.sim.time_s
+            self.pub_clock.publish(ClockMsg(clock=_stamp(self.sim_time)))
+            if self.sim._steps % self.every == 0:
+                self._publish_state()
+            if self.writer is not None and self.sim_time >= self.next_frame_t:
+                self._frame()
+            if time.monotonic() - t_start > 0.05:
+                break
+
+    def _publish_state(self):
+        stamp = _stamp(self.sim_time)
+        pos, orn = self.sim.base_pose()
+        lin, ang = self.sim.base_velocity()
+        R = _quat_to_matrix(orn)
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = "odom"
+        odom.child_frame_id = "base_link"
+        odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = map(float, pos)
+        o = odom.pose.pose.orientation
+        o.x, o.y, o.z, o.w = map(float, orn)
+        vl, wl = R.T @ lin, R.T @ ang            # twist in the child frame (REP-105)
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = map(float, vl)
+        odom.twist.twist.angular.x, odom.twist.twist.angular.y, odom.twist.twist.angular.z = map(float, wl)
+        self.pub_odom.publish(odom)
+        names, q, v = self.sim.joint_states()
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = names
+        js.position = q.tolist()
+        js.velocity = v.tolist()
+        self.pub_js.publish(js)
+        c, f = self.sim.foot_contacts()
+        fc = FootContacts()
+        fc.header.stamp = stamp
+        fc.header.frame_id = "base_link"
+        fc.in_contact = [bool(x) for x in c]
+        fc.normal_force = [float(x) for x in f]
+        self.pub_fc.publish(fc)
+
+    # -- recording -----------------------------------------------------------
+    def _open_writer(self):
+        import imageio.v2 as imageio
+        path = self.record_path
+        try:
+            if path.lower().endswith(".gif"):
+                self.writer = imageio.get_writer(path, mode="I", duration=self.record_dt, loop=0)
+            else:
+                self.writer = imageio.get_writer(path, fps=1.0 / self.record_dt)
+            self.get_logger().info(f"recording to {path}")
+        except Exception as e:
+            self.get_logger().error(f"cannot record to {path!r} ({e}); use a .gif path (mp4 needs imageio-ffmpeg)")
+            self.writer = None
+
+    def _frame(self):
+        w = int(self.get_parameter("record_width").value)
+        h = int(self.get_parameter("record_height").value)
+        try:
+            self.writer.append_data(self.sim.render_rgb(w, h))
+        except Exception as e:  # pragma: no cover
+            self.get_logger().error(f"recording stopped: {e}")
+            self.close_writer()
+        self.next_frame_t = self.sim_time + self.record_dt
+
+    def close_writer(self):
+        if self.writer is not None:
+            try:
+                self.writer.close()
+            finally:
+                self.writer = None
+
+    def destroy_node(self):
+        self.close_writer()
+        try:
+            self.sim.close()
+        finally:
+            return super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as e:
+        print(e)
+        raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
