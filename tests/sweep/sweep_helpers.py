@@ -10,10 +10,12 @@ EXE = REPO / "ws" / "install" / "soft_quad_sweep" / "lib" / "soft_quad_sweep" / 
 #: Short real trials: enough to start trotting, cheap enough for CI.
 DURATION = "1.0"
 
-#: A tiny grid around the paper's best trot, plus points the gait library
-#: cannot reach (rho = 12 cm beyond Table IV's 10 cm limit -> IK failure).
-SMALL_AXES = ["rho=0.06,0.12", "f=0.8,1.25"]
-SMALL_FIXED = ["D=0.2", "x_d=0.1", "delta_t=0.42"]
+#: A tiny grid around the paper's best trot, plus two points whose heel path
+#: leaves the limb's workspace (rho = 10 cm with x_d = 10-11 cm: the stance
+#: heel is 0.18-0.19 m away, beyond the 0.174 m reach of a 24 cm limb) ->
+#: IK failures, as the paper's at the top of Table IV.
+SMALL_AXES = ["rho=0.06,0.10", "x_d=0.10,0.11"]
+SMALL_FIXED = ["D=0.2", "f=0.8", "delta_t=0.42"]
 
 
 def sweep_cmd(*args):

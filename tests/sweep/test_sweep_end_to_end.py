@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sweep_helpers import DURATION, env, grid_args, sweep_cmd  # noqa: E402
+from sweep_helpers import DURATION, SMALL_AXES, SMALL_FIXED, env, grid_args, sweep_cmd  # noqa: E402
 
 pytest.importorskip("soft_quad_sim.trial", reason="simulator trial API not available")
 
@@ -28,8 +28,7 @@ METRICS = ["outcome", "mean_speed_mps", "distance_m", "lateral_drift_m", "roll_m
 
 
 def _small_grid():
-    return apply_cli_overrides(GridSpec.table_iv(), axes=["rho=0.06,0.12", "f=0.8,1.25"],
-                               fixed=["D=0.2", "x_d=0.1", "delta_t=0.42"])
+    return apply_cli_overrides(GridSpec.table_iv(), axes=SMALL_AXES, fixed=SMALL_FIXED)
 
 
 def _same(a, b):
@@ -48,16 +47,16 @@ def test_small_grid_local_then_report(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     df = read_results(out)
     assert len(df) == 4 and df["key"].is_unique
-    ik = df[df["stride_radius_m"] > 0.1]
+    ik = df[df["stride_radius_m"] > 0.08]
     assert set(ik["outcome"]) == {"ik_failed"}, ik[["outcome", "message"]]
-    assert all(isinstance(m, str) and m for m in ik["message"])  # the reason is kept
-    ok = df[df["stride_radius_m"] < 0.1]
+    assert all("unreachable" in m for m in ik["message"])  # the reason is kept
+    ok = df[df["stride_radius_m"] < 0.08]
     assert set(ok["outcome"]) <= {"ok", "fell", "unstable"}
     assert ok["sim_time_s"].notna().all()
     rep = json.loads((tmp_path / "rep" / "report.json").read_text())
     assert rep["rows"] == 4 and rep["outcomes"]["ik_failed"] == 2
     assert (tmp_path / "rep" / "report.md").read_text().count("Differences from Table V") == 1
-    assert rep["heatmaps"] == ["heatmap_stride_radius_m__frequency_hz.png"]
+    assert rep["heatmaps"] == ["heatmap_stride_radius_m__x_d_m.png"]
     assert (tmp_path / "rep" / rep["heatmaps"][0]).stat().st_size > 1000
     # a second run resumes: nothing left to do
     p2 = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=120)
@@ -76,7 +75,7 @@ def test_same_inputs_same_metrics():
 def test_resume_after_sigkill(tmp_path):
     out = tmp_path / "kill.csv"
     axes = ["rho=0.05,0.06", "f=0.65,0.8,0.95", "D=0.1,0.2"]
-    cmd = sweep_cmd("run", "-o", out, "-j", "1", "--duration", DURATION, "--no-progress",
+    cmd = sweep_cmd("run", "-o", out, "-j", "1", "--duration", "3", "--no-progress",
                     *grid_args(axes=axes, fixed=["x_d=0.1", "delta_t=0.42"]))
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env(),
                          start_new_session=True)
@@ -119,7 +118,7 @@ def test_dask_cluster_on_loopback_matches_local(tmp_path):
     finally:
         cluster.close()
     df = read_results(out)
-    assert len(df) == 4 and set(df[df["stride_radius_m"] > 0.1]["outcome"]) == {"ik_failed"}
+    assert len(df) == 4 and set(df[df["stride_radius_m"] > 0.08]["outcome"]) == {"ik_failed"}
     assert df["pid"].nunique() >= 1
     # the same trials run locally give the same metrics
     local = tmp_path / "local.csv"
