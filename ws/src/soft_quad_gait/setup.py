@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name, ['README.md']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -21,6 +22,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'gait_generator = soft_quad_gait.node:main',
+            'gait_teleop_keyboard = soft_quad_gait.teleop:main',
+            'gait_figure = soft_quad_gait.figure:main',
         ],
     },
 )

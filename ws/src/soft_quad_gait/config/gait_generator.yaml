@@ -1,0 +1,32 @@
+# Parameters of gait_generator (soft_quad_gait). Load with
+#   ros2 run soft_quad_gait gait_generator --ros-args --params-file config/gait_generator.yaml
+# Write every float with a decimal point (rclpy refuses 1 for a double).
+# Defaults: the paper's best trot (Sec. V-C): rho = 6 cm, D = 0.2, x_d = 10 cm,
+# f = 0.8 Hz, delta_t = 0.42 s. Ranges (enforced by the parameter descriptors)
+# are Table IV's; every change is validated against the whole gait
+# (reachability, eq. 20, turn limits) and rejected with the reason if invalid.
+gait_generator:
+  ros__parameters:
+    # --- gait (GaitParams fields) ---
+    gait: trot               # trot | crawl | stand
+    frequency_hz: 0.8        # f = 1/tau [Hz], [0.25, 1.25]
+    stride_radius_m: 0.06    # rho [m], [0.04, 0.10]; inner-limb rho_I when turning (eq. 24)
+    duty_cycle: 0.2          # D, [0.1, 0.5]; fixes the stance angle varphi = pi D
+    x_d_m: 0.10              # x_d [m], [0.07, 0.11], along +X_j (down)
+    delta_t_s: 0.42          # Delta t [s], [0.42, 1.67]; trot stance lasts t_s + Delta t (eq. 20)
+    turn_radius_m: 0.0       # lambda [m]; 0 straight, > 0 left, < 0 right (REP-103)
+    omega_d_rad: 1.5707963267948966   # crawl phase shift between diagonal pairs, [0, pi]
+    direction: 1             # +1 forward, -1 backward
+    heel_offset_m: 0.0       # d_O = d_I in eq. (24) [m]; 0 = from the kinematics (0.08 reproduces the paper's example)
+    # --- node ---
+    rate_hz: 100.0           # limb_curves rate on the node clock (use_sim_time works) [Hz], [1, 2000]
+    start_standing: false    # true: hold the stance pose until a command arrives
+    frame_id: base_link
+    # --- switching ---
+    blend_time_s: 0.5                 # cross-fade old -> new gait [s] (phase-continuous)
+    max_change_per_sample_rad: 0.25   # hard bound on |d kappa_j| per sample, kappa = phi (cos theta, sin theta)
+    # --- teleop ---
+    teleop_timeout_s: 2.0             # back to stand after this long without cmd_vel / gait_command; 0 = never
+    cmd_vel_speed_per_hz: 0.4975      # f = |linear.x| / this [(m/s)/Hz]: 0.398 m/s at 0.8 Hz (Table VI)
+    cmd_vel_deadband_mps: 0.01        # |linear.x| below this = 0
+    cmd_vel_yaw_deadband_rad_s: 0.01  # |angular.z| below this = straight
