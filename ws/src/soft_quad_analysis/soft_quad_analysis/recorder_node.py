@@ -41,6 +41,7 @@ import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -286,7 +287,8 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, FileExistsError, OSError, bagio.BagError, msgdefs.MsgDefError) as exc:
+    except (ValueError, FileExistsError, OSError, bagio.BagError, msgdefs.MsgDefError,
+            InvalidParameterValueException, InvalidParameterTypeException) as exc:
         print(f'[recorder] error: {exc}', file=sys.stderr, flush=True)
         rc = 2
     finally:
