@@ -20,7 +20,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <!-- PyPI-only: rosdep pip key for pybullet -->
   <exec_depend>python3-pybullet-pip</exec_depend>
   <!-- video/GIF recording (sim node record_path) -->

@@ -98,12 +98,12 @@ class SimConfig:
                 raise ValueError(f"SimConfig.{f.name} = {v!r} is not finite")
         pos = ["module_length_m", "module_radius_m", "module_mass_kg", "bending_stiffness_nm_per_rad",
                "body_length_m", "body_width_m", "body_height_m", "robot_mass_kg", "time_step_s",
-               "gravity_mps2", "disc_inertia_scale", "coupler_inertia_scale"]
+               "disc_inertia_scale", "coupler_inertia_scale"]
         for name in pos:
             if not getattr(self, name) > 0:
                 raise ValueError(f"SimConfig.{name} must be > 0, got {getattr(self, name)!r}")
         nonneg = ["damping_n_per_m", "bending_damping_nms_per_rad", "friction", "friction_boost",
-                  "restitution", "actuator_lag_s", "fall_height_m"]
+                  "restitution", "actuator_lag_s", "fall_height_m", "gravity_mps2"]
         for name in nonneg:
             if not getattr(self, name) >= 0:
                 raise ValueError(f"SimConfig.{name} must be >= 0, got {getattr(self, name)!r}")

@@ -29,7 +29,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -40,9 +40,9 @@ from .config import SimConfig
 from .engine import QuadrupedSim, SimError, validate_curves
 
 
-def _stamp(t: float) -> TimeMsg:
-    sec = int(math.floor(t))
-    return TimeMsg(sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+def _stamp(t: float):
+    """builtin_interfaces/Time of a sim time t [s]."""
+    return Time(nanoseconds=int(round(t * 1e9)), clock_type=ClockType.ROS_TIME).to_msg()
 
 
 def _quat_to_matrix(q) -> np.ndarray:
