@@ -83,7 +83,7 @@ def test_imports_declared(pkg_dir):
     for mod, where in imports_of(pkg_dir).items():
         if mod in STDLIB or mod == pkg_dir.name or mod == "setuptools":
             continue
-        if mod in ours or mod.endswith("_msgs") or mod.endswith("_srvs") or mod in {"rclpy", "rosgraph_msgs"}:
+        if mod in ours or mod.endswith(("_msgs", "_srvs", "_interfaces")) or mod in {"rclpy", "rosgraph_msgs"}:
             keys = {mod}
         elif mod in MODULE_KEYS:
             keys = MODULE_KEYS[mod]
