@@ -22,6 +22,7 @@ from pathlib import Path
 
 from soft_quad_sweep.executor import run_sweep
 from soft_quad_sweep.grid import GridSpec
+from soft_quad_sweep.storage import read_results
 
 
 def main():
@@ -39,17 +40,28 @@ def main():
     sample = rng.sample(grid, min(args.sample, len(grid)))
     settings = {"duration_s": args.duration}
     rates = {}
+    cpu_rate = {}
     with tempfile.TemporaryDirectory() as td:
         for w in [int(x) for x in args.workers.split(",")]:
             out = Path(td) / f"bench_{w}.csv"
             s = run_sweep(sample, settings, out, backend="process", workers=w, progress=False)
             rates[w] = s.trials_per_s
+            df = read_results(out)
+            cpu = df["eval_cpu_s"].astype(float)
+            ok = df[df["outcome"] == "ok"]
+            rtf = (ok["sim_time_s"].astype(float) / ok["eval_cpu_s"].astype(float)).median() if len(ok) else float("nan")
+            cpu_rate[w] = len(df) / cpu.sum() if cpu.sum() > 0 else float("nan")
             print(f"workers={w}: {s.ran} trials in {s.wall_s:.1f} s -> {s.trials_per_s:.3f} trials/s; "
-                  f"outcomes {dict(Counter(s.outcomes))}", flush=True)
+                  f"outcomes {dict(Counter(s.outcomes))}; CPU {cpu.sum():.1f} s = "
+                  f"{cpu_rate[w]:.2f} trials per CPU-second; full trials run at {rtf:.1f}x real time "
+                  f"per core (median, CPU time)", flush=True)
     best_w = max(rates)
     est = len(grid) / rates[best_w] if rates[best_w] > 0 else float("inf")
     print(f"Table IV grid ({len(grid)} trials, {args.duration:g} s each) on {best_w} workers: "
           f"extrapolated {est / 60:.1f} min from a {len(sample)}-point random sample")
+    cr = cpu_rate.get(best_w, float("nan"))
+    print(f"CPU-bound estimate (load-independent, {best_w} idle cores): "
+          f"{len(grid) / (cr * best_w) / 60:.1f} min")
     if len(rates) > 1 and rates.get(1):
         print(f"speed-up {best_w} vs 1 worker: {rates[best_w] / rates[1]:.2f}x")
     if args.full:

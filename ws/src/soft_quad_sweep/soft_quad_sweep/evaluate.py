@@ -98,6 +98,7 @@ def evaluate_point(point: dict, settings: dict, index: int | None = None,
                    key: str | None = None) -> dict:
     """Run one trial for ``point`` (GaitParams fields + optional ``k``)."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     settings = dict(DEFAULT_SETTINGS, **(settings or {}))
     gp = gait_params_fields(point)
     ks = settings_for_key(settings)
@@ -114,6 +115,7 @@ def evaluate_point(point: dict, settings: dict, index: int | None = None,
         row.update(outcome="error", message=f"{type(e).__name__}: {e} | "
                    + traceback.format_exc(limit=3).strip().splitlines()[-1])
     row["eval_wall_s"] = time.perf_counter() - t0
+    row["eval_cpu_s"] = time.process_time() - c0  # this process's CPU: load-independent cost
     row["finished_unix"] = time.time()
     return row
 

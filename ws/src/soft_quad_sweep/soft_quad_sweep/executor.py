@@ -172,6 +172,9 @@ def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, 
     from concurrent.futures.process import BrokenProcessPool
 
     ctx = mp.get_context(mp_context or "forkserver")
+    # one trial = one core: keep BLAS/OpenMP pools in the workers single-threaded
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
 
     def new_pool():
         return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)

@@ -43,11 +43,11 @@ METRIC_COLUMNS = ["outcome", "duration_s", "sim_time_s", "wall_time_s", "mean_sp
                   "energy_j", "cost_of_transport", "message"]
 
 BASE_COLUMNS = ["key", "index", "settings_hash"]
-TAIL_COLUMNS = ["extra_json", "eval_wall_s", "host", "pid", "finished_unix"]
+TAIL_COLUMNS = ["extra_json", "eval_wall_s", "eval_cpu_s", "host", "pid", "finished_unix"]
 COLUMNS = BASE_COLUMNS + PARAM_COLUMNS + METRIC_COLUMNS + TAIL_COLUMNS
 
 NUMERIC = {c for c in PARAM_COLUMNS + METRIC_COLUMNS if c not in ("gait", "outcome", "message", "fell")}
-NUMERIC |= {"index", "eval_wall_s", "pid", "finished_unix"}
+NUMERIC |= {"index", "eval_wall_s", "eval_cpu_s", "pid", "finished_unix"}
 
 
 class ResultFileError(RuntimeError):
