@@ -26,9 +26,10 @@
        in rosdistro's python.yaml, else install with pip: rosbags, mcap, mcap-ros2-support) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the tests read bags back with a second, independent reader -->
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
