@@ -127,3 +127,32 @@ def test_dask_cluster_on_loopback_matches_local(tmp_path):
     loc = read_results(local).set_index("key")
     for _, r in df.iterrows():
         _same(r.to_dict(), loc.loc[r["key"]].to_dict())
+
+
+def test_sigterm_stops_cleanly_then_resumes(tmp_path):
+    out = tmp_path / "term.csv"
+    axes = ["rho=0.05,0.06", "f=0.65,0.8,0.95", "D=0.1,0.2"]
+    cmd = sweep_cmd("run", "-o", out, "-j", "2", "--duration", "3", "--no-progress",
+                    *grid_args(axes=axes, fixed=["x_d=0.1", "delta_t=0.42"]))
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env(),
+                         start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and not (out.exists() and out.read_text().count("\n") >= 2):
+            assert p.poll() is None, p.stdout.read().decode()
+            time.sleep(0.05)
+        p.send_signal(signal.SIGTERM)  # the parent only, as a service manager would
+        rc = p.wait(30)
+        log = p.stdout.read().decode()
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    if "12 trials run" in log:
+        pytest.skip("the sweep finished before the signal arrived")
+    assert rc == 130, log
+    assert "interrupted" in log and "resume" in log
+    n = len(read_results(out))
+    assert 1 <= n < 12
+    p2 = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=300)
+    assert p2.returncode == 0 and f"{n} already done" in p2.stdout, p2.stdout + p2.stderr
+    assert len(read_results(out)) == 12

@@ -46,9 +46,20 @@ class SweepSummary:
         return s
 
 
-def _ignore_sigint():
+def _worker_init():
     # workers leave Ctrl-C to the parent, which shuts the pool down cleanly
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Bullet's C++ layer prints warnings straight to fd 1 (e.g. "No default
+    # visual for URDF_GEOM_PLANE" for every trial), which garbles the progress
+    # bar; results travel through the pool's pipes, so a worker's stdout is
+    # sent to /dev/null unless SOFT_QUAD_SWEEP_WORKER_OUTPUT=1.
+    if os.environ.get("SOFT_QUAD_SWEEP_WORKER_OUTPUT", "0") != "1":
+        try:
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, 1)
+            os.close(fd)
+        except OSError:
+            pass
 
 
 class _Stop:
@@ -177,7 +188,7 @@ def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, 
         os.environ.setdefault(var, "1")
 
     def new_pool():
-        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
 
     pool = new_pool()
     queue = collections.deque(todo)

@@ -34,22 +34,41 @@ from pathlib import Path
 
 import yaml
 
-from . import paper
 from .evaluate import evaluate_point, gait_params_fields, settings_for_key
 from .grid import GridError, canonical_name, eq20_delta_t, _finite_float
 from .report import DEFAULT_MIN_SPEED_MPS
 from .storage import read_rows, trial_key, open_writer
 
-#: Search box: the paper's Sec. IV-C ranges; delta_t from 0.2 s (below Table
-#: IV's smallest 0.42 s, to look beyond the grid) to Table IV's largest 1.67 s.
+#: Search box: the paper's Sec. IV-C test ranges, which are also the ranges
+#: the gait library (and the gait_generator node's parameter descriptors)
+#: accept; "beyond the grid" = any value inside them, not only Table IV's.
 DEFAULT_BOUNDS = {
     "stride_radius_m": (0.04, 0.10),
     "duty_cycle": (0.1, 0.5),
     "x_d_m": (0.07, 0.11),
     "frequency_hz": (0.25, 1.25),
-    "delta_t_s": (0.2, 1.67),
+    "delta_t_s": (0.42, 1.67),
 }
 EQ20_K_MINUS_D_BOUNDS = (0.05, 0.6)
+
+
+def gait_ranges() -> dict:
+    """Allowed ranges of the gait library (soft_quad_gait.gaits.RANGES)."""
+    try:
+        from soft_quad_gait.gaits import RANGES
+        return dict(RANGES)
+    except Exception:
+        return dict(DEFAULT_BOUNDS)
+
+
+def check_bounds(box: dict) -> None:
+    rng = gait_ranges()
+    for name, (lo, hi) in box.items():
+        if name in rng:
+            a, b = rng[name]
+            if lo < a - 1e-12 or hi > b + 1e-12:
+                raise GridError(f"--bound {name}={lo:g}:{hi:g} leaves the range [{a:g}, {b:g}] that the "
+                                f"gait library and the gait_generator node accept")
 
 
 def parse_bounds(items) -> dict:
@@ -119,6 +138,7 @@ def optimise(objective: str = "speed", n_trials: int = 50, seed: int = 0, settin
     box.update(parse_bounds(bounds) if isinstance(bounds, list) else dict(bounds or {}))
     for k in fixed:
         box.pop(k, None)
+    check_bounds(box)
 
     workdir = Path(workdir) if workdir else None
     cache = {}
@@ -138,7 +158,9 @@ def optimise(objective: str = "speed", n_trials: int = 50, seed: int = 0, settin
     if workers > 1:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"))
+        from .executor import _worker_init
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"),
+                                   initializer=_worker_init)
     bar = None
     if progress:
         from tqdm import tqdm
