@@ -363,9 +363,11 @@ class Gait:
         th, ph = self._ik(xg, np.zeros(4), "stance pose")
         self._stance_theta = np.append(th * 0.0, self.theta_B if p.gait != "stand" else 0.0)
         self._stance_phi = np.append(ph, self.phi_B if p.gait != "stand" else 0.0)
-        # Reachability over the whole cycle (dense check, plus the analytic farthest points).
+        # Reachability over the whole cycle: the analytic farthest points (chord ends) below,
+        # plus the paper's 100-point discretisation through the IK itself.
+        self._max_rate = None
         if p.gait != "stand":
-            u = np.linspace(0.0, 1.0, 2001, endpoint=False)
+            u = np.linspace(0.0, 1.0, 100, endpoint=False)
             self._ik(*self._heel_xy(u[:, None] * self.period_s), "trajectory")
             rmax = _max_reachable_rho(p.x_d_m, p.duty_cycle, L)
             if np.any(rho > rmax + 1e-12):
@@ -497,10 +499,15 @@ class Gait:
         """
         return 2.0 * (self.stance_fraction - 0.5)
 
-    def max_bending_rate(self, n: int = 4000) -> float:
+    def max_bending_rate(self, n: int = 2000) -> float:
         """Largest |d kappa / dt| [rad/s] of any module over a cycle, kappa = phi (cos theta, sin theta)."""
+        if self._max_rate is not None and n == 2000:
+            return self._max_rate
         t = np.linspace(0.0, self.period_s, n + 1)
         th, ph, _, _ = self.sample_array(t)
         kx, ky = ph * np.cos(th), ph * np.sin(th)
         d = np.hypot(np.diff(kx, axis=0), np.diff(ky, axis=0))
-        return float(d.max() / (t[1] - t[0]))
+        rate = float(d.max() / (t[1] - t[0]))
+        if n == 2000:
+            self._max_rate = rate
+        return rate

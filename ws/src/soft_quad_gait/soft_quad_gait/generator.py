@@ -43,6 +43,7 @@ generator returns to stand when no teleop command arrived for
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -65,6 +66,12 @@ class GeneratorConfig:
     cmd_vel_speed_per_hz: float = 0.4975
     cmd_vel_deadband_mps: float = 0.01
     cmd_vel_yaw_deadband_rad_s: float = 0.01
+
+
+@functools.lru_cache(maxsize=64)
+def cached_gait(params: GaitParams) -> Gait:
+    """Gait(params), memoised (GaitParams is frozen and hashable; errors are not cached)."""
+    return Gait(params)
 
 
 def bending_vectors(theta, phi):
@@ -99,7 +106,7 @@ def cmd_vel_to_params(vx: float, wz: float, current: GaitParams, cfg: GeneratorC
     lam = vx / wz if abs(wz) >= cfg.cmd_vel_yaw_deadband_rad_s else 0.0
     gait = current.gait if current.gait in ("trot", "crawl") else "trot"
     p = replace(current, gait=gait, frequency_hz=f, turn_radius_m=lam, direction=1 if vx > 0 else -1)
-    Gait(p)   # validates: frequency range, turn radius, reachability
+    cached_gait(p)   # validates: frequency range, turn radius, reachability
     return p
 
 
@@ -123,7 +130,7 @@ def gait_command_to_params(gait: int, frequency_hz: float, turn_radius_m: float,
         if v > 0.0:
             kw[k] = v
     p = replace(current, **kw)
-    Gait(p)
+    cached_gait(p)
     return p
 
 
@@ -158,10 +165,10 @@ class GaitGenerator:
     def __init__(self, params: GaitParams, config: GeneratorConfig | None = None, t0: float = 0.0,
                  start_standing: bool = False):
         self.config = config or GeneratorConfig()
-        Gait(params)
+        cached_gait(params)
         first = replace(params, gait="stand") if start_standing else params
         self._target_params = first
-        self._cur = _Running(Gait(first), t0)
+        self._cur = _Running(cached_gait(first), t0)
         self._old: _Running | None = None
         self._switch_t = t0
         self._pending: GaitParams | None = None
@@ -188,7 +195,7 @@ class GaitGenerator:
     # -- commands ---------------------------------------------------------------
     def command(self, params: GaitParams, t: float, teleop: bool = False) -> None:
         """Accept new gait parameters (validated: raises GaitError, the running gait goes on)."""
-        Gait(params)
+        cached_gait(params)
         if teleop:
             self._last_teleop = t
         if params == self.params:
@@ -209,7 +216,7 @@ class GaitGenerator:
         return p
 
     def _start(self, params: GaitParams, t: float):
-        g = Gait(params)
+        g = cached_gait(params)
         phase = self._cur.phase(t)
         self._old = self._cur
         self._cur = _Running(g, t - phase * g.period_s)     # phase-continuous switch

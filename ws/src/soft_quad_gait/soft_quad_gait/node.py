@@ -86,6 +86,7 @@ class GaitGeneratorNode(Node):
         self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, 10)
         self.create_subscription(GaitCommand, "gait_command", self._on_gait_command, 10)
         self._timer = None
+        self._next_ns = None
         self._make_timer()
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
@@ -147,6 +148,7 @@ class GaitGeneratorNode(Node):
         if self._timer is not None:
             self.destroy_timer(self._timer)
         rate = float(self.get_parameter("rate_hz").value)
+        self._next_ns = None
         self._timer = self.create_timer(1.0 / rate, self._tick)
         self._check_rate_bound()
 
@@ -180,13 +182,38 @@ class GaitGeneratorNode(Node):
 
     # -- callbacks ----------------------------------------------------------------
     def _tick(self):
-        now = self.get_clock().now()
-        t = now.nanoseconds * 1e-9
+        """Publish every sample of the fixed grid t_n = t_0 + n / rate_hz that is due.
+
+        The timer fires about once per period; when the process was held up
+        (CPU load) the missed samples are published now (at most
+        ``_MAX_BURST``), so the stream keeps its rate and every sample its own
+        time. A sample is due up to half a period early (timer jitter). After
+        a longer stall, or when the clock jumps backwards, the grid restarts
+        at the current time (logged).
+        """
+        now_ns = self.get_clock().now().nanoseconds
+        period_ns = int(round(1e9 / float(self.get_parameter("rate_hz").value)))
+        nxt = self._next_ns
+        if nxt is None or now_ns < nxt - 2 * period_ns or now_ns - nxt > self._MAX_BURST * period_ns:
+            if nxt is not None:
+                self.get_logger().warn(f"sample grid restarted (clock {'jumped back' if now_ns < nxt else 'stalled'}"
+                                       f" by {abs(now_ns - nxt) * 1e-9:.3f} s)")
+            nxt = now_ns
+        while nxt <= now_ns + period_ns // 2:
+            self._publish_sample(nxt)
+            nxt += period_ns
+        self._next_ns = nxt
+
+    _MAX_BURST = 20
+
+    def _publish_sample(self, t_ns: int):
+        t = t_ns * 1e-9
         gen = self._generator(t)
         theta, phi, stance, phase = gen.step(t)
         self._drain()
         msg = LimbCurves()
-        msg.header.stamp = now.to_msg()
+        msg.header.stamp.sec = t_ns // 1_000_000_000
+        msg.header.stamp.nanosec = t_ns % 1_000_000_000
         msg.header.frame_id = self._frame_id
         msg.theta = [float(v) for v in theta]
         msg.phi = [float(v) for v in phi]

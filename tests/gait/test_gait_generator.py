@@ -1,0 +1,234 @@
+"""ROS-free generator core: command maps, phase-continuous switching, blending, bound, timeout."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from soft_quad_gait import constants as C
+from soft_quad_gait.gaits import PAPER_BEST_TROT, Gait, GaitError, GaitParams
+from soft_quad_gait.generator import (GaitGenerator, GeneratorConfig, bending_vectors, cmd_vel_to_params,
+                                      from_bending_vectors, gait_command_to_params)
+from soft_quad_gait.teleop import TeleopState, apply_key
+
+CFG = GeneratorConfig()
+
+
+def run(gen, t0, t1, rate=100.0):
+    ts = np.arange(t0, t1, 1.0 / rate)
+    out = [gen.step(float(t)) for t in ts]
+    th = np.array([o[0] for o in out])
+    ph = np.array([o[1] for o in out])
+    return ts, th, ph, np.array([o[2] for o in out]), np.array([o[3] for o in out])
+
+
+def max_step(th, ph):
+    k = bending_vectors(th, ph)
+    return np.linalg.norm(np.diff(k, axis=0), axis=-1).max()
+
+
+def test_bending_vector_round_trip():
+    th = np.array([0.3, -2.0, 0.0])
+    ph = np.array([1.0, 0.5, 0.0])
+    t2, p2 = from_bending_vectors(bending_vectors(th, ph))
+    np.testing.assert_allclose(p2, ph)
+    np.testing.assert_allclose(t2, [0.3, -2.0, 0.0])
+
+
+def test_generator_reproduces_gait_when_steady():
+    gen = GaitGenerator(PAPER_BEST_TROT, CFG, t0=10.0)
+    ts, th, ph, stance, phase = run(gen, 10.0, 12.5)
+    g = Gait(PAPER_BEST_TROT)
+    th2, ph2, st2, phase2 = g.sample_array(ts - 10.0)
+    np.testing.assert_allclose(ph, ph2, atol=1e-12)
+    np.testing.assert_allclose(bending_vectors(th, ph), bending_vectors(th2, ph2), atol=1e-12)
+    np.testing.assert_array_equal(stance, st2)
+    assert gen.saturated_samples == 0
+
+
+def test_start_standing_then_walk_is_bounded_and_reaches_gait():
+    cfg = GeneratorConfig(blend_time_s=0.5, max_change_per_sample_rad=0.1)
+    gen = GaitGenerator(PAPER_BEST_TROT, cfg, t0=0.0, start_standing=True)
+    _, th, ph, stance, _ = run(gen, 0.0, 1.0)
+    assert stance.all()
+    np.testing.assert_allclose(ph[-1], Gait(GaitParams(gait="stand")).stance_pose()[1])
+    gen.command(PAPER_BEST_TROT, 1.0)
+    ts, th2, ph2, _, _ = run(gen, 1.0, 4.0)
+    allth = np.vstack([th, th2])
+    allph = np.vstack([ph, ph2])
+    assert max_step(allth, allph) <= 0.1 + 1e-12
+    # after the blend the output is the trot (phase-continuous: same phase clock)
+    g = Gait(PAPER_BEST_TROT)
+    th3, ph3, _, _ = g.sample_array(ts[-50:] - gen._cur.origin)
+    np.testing.assert_allclose(ph2[-50:], ph3, atol=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 2.0),
+                          st.sampled_from(["trot", "crawl", "stand"]),
+                          st.floats(0.25, 1.25), st.sampled_from([0.0, 1.2, -1.5, 3.0])),
+                min_size=1, max_size=5),
+       st.floats(0.0, 1.0), st.floats(0.02, 0.3))
+def test_bound_holds_across_any_command_sequence(cmds, blend, bound):
+    cfg = GeneratorConfig(blend_time_s=blend, max_change_per_sample_rad=bound)
+    gen = GaitGenerator(PAPER_BEST_TROT, cfg, t0=0.0)
+    t = 0.0
+    last = None
+    worst = 0.0
+    for dt, gait, f, lam in cmds:
+        try:
+            gen.command(GaitParams(gait=gait, frequency_hz=f, turn_radius_m=lam), t)
+        except GaitError:
+            pass
+        for _ in range(int(dt * 100) + 1):
+            th, ph, _, _ = gen.step(t)
+            k = bending_vectors(th, ph)
+            if last is not None:
+                worst = max(worst, np.linalg.norm(k - last, axis=-1).max())
+            last = k
+            t += 0.01
+    assert worst <= bound + 1e-12
+
+
+def test_frequency_change_is_phase_continuous():
+    cfg = GeneratorConfig(blend_time_s=0.3)
+    gen = GaitGenerator(PAPER_BEST_TROT, cfg, t0=0.0)
+    run(gen, 0.0, 1.0)
+    ph_before = gen._cur.phase(1.0)
+    gen.command(GaitParams(frequency_hz=1.0), 1.0)
+    assert gen._cur.phase(1.0) == pytest.approx(ph_before)
+    _, th, ph, _, _ = run(gen, 1.0, 3.0)
+    assert gen.saturated_samples == 0        # the blend alone is smooth enough here
+    assert not gen.blending
+
+
+def test_commands_during_blend_wait_newest_wins():
+    gen = GaitGenerator(PAPER_BEST_TROT, GeneratorConfig(blend_time_s=0.5), t0=0.0)
+    gen.command(GaitParams(frequency_hz=1.0), 0.0)
+    gen.command(GaitParams(frequency_hz=0.9), 0.1)
+    gen.command(GaitParams(frequency_hz=0.7), 0.2)
+    assert gen.params.frequency_hz == 0.7 and gen.running_params.frequency_hz == 1.0
+    run(gen, 0.0, 0.6)
+    assert gen.running_params.frequency_hz == 0.7
+    run(gen, 0.6, 1.3)
+    assert not gen.blending
+
+
+def test_invalid_command_keeps_running_gait():
+    gen = GaitGenerator(PAPER_BEST_TROT, CFG, t0=0.0)
+    with pytest.raises(GaitError):
+        gen.command(GaitParams(frequency_hz=float("nan")), 0.1)
+    with pytest.raises(GaitError):
+        gen.cmd_vel(float("inf"), 0.0, 0.1)
+    assert gen.params == PAPER_BEST_TROT and not gen.blending
+
+
+def test_teleop_timeout_returns_to_stand():
+    cfg = GeneratorConfig(teleop_timeout_s=0.5)
+    gen = GaitGenerator(PAPER_BEST_TROT, cfg, t0=0.0)
+    run(gen, 0.0, 1.0)
+    assert gen.params.gait == "trot"            # no teleop yet: the start-up gait is not timed out
+    gen.cmd_vel(0.3, 0.0, 1.0)
+    run(gen, 1.0, 1.4)
+    assert gen.params.gait == "trot"
+    run(gen, 1.4, 1.6)
+    assert gen.params.gait == "stand" and any("returning to stand" in e for e in gen.events)
+    cfg0 = GeneratorConfig(teleop_timeout_s=0.0)
+    gen = GaitGenerator(PAPER_BEST_TROT, cfg0, t0=0.0)
+    gen.cmd_vel(0.3, 0.0, 0.0)
+    run(gen, 0.0, 5.0)
+    assert gen.params.gait == "trot"
+
+
+def test_cmd_vel_map():
+    cur = PAPER_BEST_TROT
+    p = cmd_vel_to_params(0.398, 0.0, cur, CFG)
+    assert p.frequency_hz == pytest.approx(0.8, rel=1e-3) and p.turn_radius_m == 0 and p.direction == 1
+    p = cmd_vel_to_params(0.4, 0.4 / 1.5, cur, CFG)
+    assert p.turn_radius_m == pytest.approx(1.5)                   # left
+    p = cmd_vel_to_params(0.4, -0.4 / 1.5, cur, CFG)
+    assert p.turn_radius_m == pytest.approx(-1.5)                  # right
+    p = cmd_vel_to_params(-0.4, 0.0, cur, CFG)
+    assert p.direction == -1 and p.frequency_hz == pytest.approx(0.4 / 0.4975)
+    p = cmd_vel_to_params(0.0, 0.0, cur, CFG)
+    assert p.gait == "stand"
+    assert cmd_vel_to_params(0.3, 0.0, GaitParams(gait="stand"), CFG).gait == "trot"
+    assert cmd_vel_to_params(0.3, 0.0, GaitParams(gait="crawl"), CFG).gait == "crawl"
+    for vx, wz, msg in ((0.0, 0.5, "on the spot"), (1.0, 0.0, "out of range"), (0.05, 0.0, "out of range"),
+                        (0.4, 2.0, "tight|d_I"), (float("nan"), 0.0, "non-finite")):
+        with pytest.raises(GaitError, match=msg):
+            cmd_vel_to_params(vx, wz, cur, CFG)
+
+
+def test_gait_command_map():
+    cur = PAPER_BEST_TROT
+    base = dict(gait=1, frequency_hz=0.0, turn_radius_m=0.0, stride_radius_m=0.0, duty_cycle=0.0,
+                x_d_m=0.0, delta_t_s=0.0, omega_d_rad=0.0)
+    assert gait_command_to_params(current=cur, **base) == GaitParams(omega_d_rad=0.0)
+    p = gait_command_to_params(current=cur, **{**base, "gait": 2, "frequency_hz": 0.5, "omega_d_rad": math.pi})
+    assert (p.gait, p.frequency_hz, p.omega_d_rad, p.stride_radius_m) == ("crawl", 0.5, math.pi, 0.06)
+    for k, v, msg in (("gait", 7, "unknown"), ("frequency_hz", float("nan"), "not finite"),
+                      ("stride_radius_m", -0.05, "positive"), ("frequency_hz", 3.0, "out of range"),
+                      ("turn_radius_m", 0.05, "d_I"), ("stride_radius_m", 0.2, "out of range")):
+        with pytest.raises(GaitError, match=msg):
+            gait_command_to_params(current=cur, **{**base, k: v})
+
+
+def test_time_going_backwards_restarts_clock_without_jump():
+    gen = GaitGenerator(PAPER_BEST_TROT, GeneratorConfig(max_change_per_sample_rad=0.1), t0=100.0)
+    _, th, ph, _, _ = run(gen, 100.0, 101.0)
+    _, th2, ph2, _, _ = run(gen, 0.0, 1.0)
+    assert max_step(np.vstack([th, th2]), np.vstack([ph, ph2])) <= 0.1 + 1e-12
+    assert any("backwards" in e for e in gen.events)
+
+
+def test_teleop_keys():
+    s = TeleopState()
+    assert apply_key(s, "w") == ("twist", (0.05, 0.0))
+    apply_key(s, "w")
+    assert apply_key(s, "a") == ("twist", (0.1, 0.05))
+    assert apply_key(s, "d")[1] == (0.1, 0.0)
+    assert apply_key(s, "x")[1] == (0.05, 0.0)
+    assert apply_key(s, "s")[1] == (0.0, 0.0)
+    for _ in range(40):
+        apply_key(s, "x")
+    assert s.vx == pytest.approx(-s.max_speed)
+    assert apply_key(s, "t") == ("gait", (1, math.pi / 2))
+    assert apply_key(s, "3") == ("gait", (2, math.pi))
+    assert apply_key(s, "g") == ("gait", (0, math.pi))
+    assert apply_key(s, "h")[0] == "help"
+    assert apply_key(s, "?") == (None, None)
+    assert apply_key(s, "q")[0] == "quit" and s.vx == 0.0
+
+
+def test_teleop_refuses_non_terminal():
+    import sqtest
+    exe = sqtest.ws_exe("soft_quad_gait", "gait_teleop_keyboard")
+    r = subprocess.run([str(exe)], stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "not a terminal" in r.stderr
+
+
+def test_figure_command(tmp_path):
+    import sqtest
+    exe = sqtest.ws_exe("soft_quad_gait", "gait_figure")
+    out = tmp_path / "fig5.png"
+    r = subprocess.run([str(exe), "-o", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20000
+    r = subprocess.run([str(exe), "-o", str(tmp_path / "x.png"), "--stride-radius-m", "0.10", "--x-d-m", "0.11"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "reach" in r.stderr
+    r = subprocess.run([str(exe), "--frequency-hz", "nan"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "finite" in r.stderr
+
+
+def test_figure_data_matches_fig5_setup():
+    from soft_quad_gait.figure import FIG5, compute
+    t, xyz, theta, phi, l, stance = compute(FIG5)
+    assert t.shape == (100,) and xyz.shape == (100, 4, 3) and l.shape == (100, 4, 3)
+    assert t[1] - t[0] == pytest.approx(0.04)       # tau = 4 s, 100 points
+    np.testing.assert_allclose(l.sum(axis=-1), 0.0, atol=1e-15)
+    assert np.all(xyz[..., 0] > 0)                   # heels below the limb origins
