@@ -156,3 +156,15 @@ def test_sigterm_stops_cleanly_then_resumes(tmp_path):
     p2 = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=300)
     assert p2.returncode == 0 and f"{n} already done" in p2.stdout, p2.stdout + p2.stderr
     assert len(read_results(out)) == 12
+
+
+def test_worker_crash_is_retried_then_recorded(tmp_path):
+    out = tmp_path / "crash.csv"
+    pts = list(apply_cli_overrides(GridSpec.table_iv(), axes=["rho=0.05,0.06"],
+                                   fixed=["D=0.2", "f=0.8", "x_d=0.1", "delta_t=0.42"]).points())
+    s = run_sweep(pts, {"duration_s": 1.0, "trial_fn": "sweep_crashy:run_trial"}, out,
+                  backend="process", workers=2, progress=False)
+    assert s.ran == 2 and not s.interrupted
+    df = read_results(out).set_index("stride_radius_m")
+    assert df.loc[0.05, "outcome"] == "error" and "died" in df.loc[0.05, "message"]
+    assert df.loc[0.06, "outcome"] in ("ok", "fell")  # the real trial, unaffected

@@ -175,10 +175,14 @@ def _progress(total, initial, enabled):
 
 
 def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, max_retries=2):
-    """Local process pool.  A worker that dies (e.g. a crash inside Bullet)
-    breaks the whole pool; the pool is then rebuilt and the trials that were in
-    flight are retried, each at most ``max_retries`` times before it is
-    recorded with outcome ``error``."""
+    """Local process pool.
+
+    A worker that dies (e.g. a crash inside Bullet) breaks the whole pool and
+    fails every trial in flight.  The pool is then rebuilt and those trials
+    become *suspects*, re-run one at a time (nothing else in flight), so the
+    culprit is the one that breaks the pool alone; it is retried at most
+    ``max_retries`` times, then recorded with outcome ``error``.  Innocent
+    trials are not charged."""
     import multiprocessing as mp
     from concurrent.futures.process import BrokenProcessPool
 
@@ -192,41 +196,54 @@ def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, 
 
     pool = new_pool()
     queue = collections.deque(todo)
+    suspects = collections.deque()
     retries = collections.Counter()
-    pending = {}
+    pending = {}   # future -> (item, alone)
     try:
         def fill():
-            while len(pending) < max_in_flight and queue and not stop.flag:
-                item = queue.popleft()
+            while not stop.flag:
+                if suspects:
+                    if pending:
+                        return
+                    item, alone = suspects.popleft(), True
+                elif queue and len(pending) < max_in_flight:
+                    item, alone = queue.popleft(), False
+                else:
+                    return
                 i, key, p = item
-                pending[pool.submit(evaluate_point, p, settings, i, key)] = item
+                pending[pool.submit(evaluate_point, p, settings, i, key)] = (item, alone)
+                if alone:
+                    return
 
         fill()
         while pending and not stop.flag:
             done, _ = wait(list(pending), timeout=0.5, return_when=FIRST_COMPLETED)
             broken = False
             for fut in done:
-                item = pending.pop(fut)
+                item, alone = pending.pop(fut)
                 i, key, p = item
                 try:
                     row = fut.result()
                 except BrokenProcessPool:
                     broken = True
+                    if not alone:
+                        suspects.append(item)
+                        continue
                     retries[key] += 1
                     if retries[key] > max_retries:
                         handle(dict(p, index=i, key=key, outcome="error",
                                     message="worker process died running this trial "
-                                            f"({max_retries + 1} times)"))
+                                            f"({max_retries + 1} times, alone)"))
                     else:
-                        queue.appendleft(item)
+                        suspects.appendleft(item)
                     continue
                 except Exception as e:
                     row = dict(p, index=i, key=key, outcome="error",
                                message=f"worker failed: {type(e).__name__}: {e}")
                 handle(row)
             if broken:
-                for fut, item in list(pending.items()):
-                    queue.appendleft(item)
+                for item, _alone in pending.values():
+                    suspects.append(item)
                 pending.clear()
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = new_pool()
@@ -235,9 +252,7 @@ def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, 
         if stop.flag or pending:
             for f in pending:
                 f.cancel()
-            procs = list(getattr(pool, "_processes", None) or {}.values()) \
-                if not isinstance(getattr(pool, "_processes", None), dict) \
-                else list(pool._processes.values())
+            procs = list((getattr(pool, "_processes", None) or {}).values())
             pool.shutdown(wait=False, cancel_futures=True)
             for pr in procs:  # running trials are re-run on resume
                 if pr.is_alive():
