@@ -185,8 +185,8 @@ class GaitGeneratorNode(Node):
         """Publish every sample of the fixed grid t_n = t_0 + n / rate_hz that is due.
 
         The timer fires about once per period; when the process was held up
-        (CPU load) the missed samples are published now (at most
-        ``_MAX_BURST``), so the stream keeps its rate and every sample its own
+        (CPU load) the missed samples are published now (up to 20 samples or
+        0.2 s of them, whichever is more), so the stream keeps its rate and every sample its own
         time. A sample is due up to half a period early (timer jitter). After
         a longer stall, or when the clock jumps backwards, the grid restarts
         at the current time (logged).
@@ -194,7 +194,8 @@ class GaitGeneratorNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         period_ns = int(round(1e9 / float(self.get_parameter("rate_hz").value)))
         nxt = self._next_ns
-        if nxt is None or now_ns < nxt - 2 * period_ns or now_ns - nxt > self._MAX_BURST * period_ns:
+        max_lag_ns = max(self._MAX_BURST * period_ns, self._MAX_LAG_NS)
+        if nxt is None or now_ns < nxt - 2 * period_ns or now_ns - nxt > max_lag_ns:
             if nxt is not None:
                 self.get_logger().warn(f"sample grid restarted (clock {'jumped back' if now_ns < nxt else 'stalled'}"
                                        f" by {abs(now_ns - nxt) * 1e-9:.3f} s)")
@@ -204,7 +205,8 @@ class GaitGeneratorNode(Node):
             nxt += period_ns
         self._next_ns = nxt
 
-    _MAX_BURST = 20
+    _MAX_BURST = 20            # samples, or
+    _MAX_LAG_NS = 200_000_000  # 0.2 s, whichever is longer
 
     def _publish_sample(self, t_ns: int):
         t = t_ns * 1e-9
