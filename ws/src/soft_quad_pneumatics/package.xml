@@ -15,9 +15,14 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>soft_quad_msgs</exec_depend>
   <exec_depend>soft_quad_gait</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- NI's nidaqmx Python package is PyPI-only: rosdep pip key from ws/rosdep.yaml -->
+  <exec_depend>python3-nidaqmx-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- PyPI-only, rosdep pip key from ws/rosdep.yaml -->
+  <test_depend>python3-hypothesis-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -21,6 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'pneumatics = soft_quad_pneumatics.pneumatics_node:main',
+            'energy_monitor = soft_quad_pneumatics.energy_monitor_node:main',
         ],
     },
 )

@@ -1,0 +1,152 @@
+"""Node ``energy_monitor``: eq. (26) over the supply sensors, distance, cost of transport.
+
+Subscribes ``supply/pressure`` (sensor_msgs/FluidPressure, absolute Pa; the
+gauge value is fluid_pressure - atmospheric_pressure_pa), ``supply/flow``
+(SupplyFlow, m^3/s ANR) and ``odom`` (nav_msgs/Odometry, planar path length).
+Each flow sample is paired with the latest pressure sample (zero-order hold;
+a pressure older than gap_threshold_s is not used) and fed at the flow
+message's stamp to energy.EnergyIntegrator (trapezoid; gaps, out-of-order and
+invalid samples counted). A zero stamp means "unset" and is replaced by the
+node clock. Publishes EnergyState on ``energy`` at publish_rate_hz; service
+``~/reset`` (std_srvs/Trigger) zeroes everything; prints a summary at exit.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import FluidPressure
+from soft_quad_msgs.msg import EnergyState, SupplyFlow
+from std_srvs.srv import Trigger
+
+from ._ros_util import declare, install_signal_handlers
+from .devices import P_ATM_PA
+from .energy import CONVENTIONS, EnergyIntegrator, cost_of_transport
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class EnergyMonitorNode(Node):
+    def __init__(self):
+        super().__init__("energy_monitor")
+        self.mass_kg = declare(self, "mass_kg", 0.85, "Robot mass m for E/(m g d) [kg].", 0.01, 1000.0)
+        self.convention = declare(self, "convention", "gauge",
+                                  "Energy convention (see soft_quad_pneumatics.energy).",
+                                  read_only=True, choices=CONVENTIONS)
+        gap = declare(self, "gap_threshold_s", 0.5, "Sample gaps longer than this are not "
+                      "integrated, only counted [s].", 1e-3, 60.0, read_only=True)
+        self.p_atm = declare(self, "atmospheric_pressure_pa", P_ATM_PA,
+                             "Subtracted from FluidPressure (absolute) to get gauge [Pa].",
+                             5e4, 1.2e5, read_only=True)
+        rate = declare(self, "publish_rate_hz", 10.0, "EnergyState rate [Hz].", 0.1, 1000.0,
+                       read_only=True)
+        self.integ = EnergyIntegrator(self.convention, gap)
+        self.distance_m = 0.0
+        self._last_xy = None
+        self._p = None                 # (stamp_s, gauge Pa)
+        self.stale_pressure = 0
+        self.bad_odom = 0
+        self.create_subscription(FluidPressure, "supply/pressure", self._on_pressure, 50)
+        self.create_subscription(SupplyFlow, "supply/flow", self._on_flow, 50)
+        self.create_subscription(Odometry, "odom", self._on_odom, 50)
+        self.pub = self.create_publisher(EnergyState, "energy", 10)
+        self.srv = self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_timer(1.0 / rate, self._publish)
+
+    def _t(self, stamp) -> float:
+        t = _stamp_s(stamp)
+        return t if t > 0 else self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_pressure(self, msg: FluidPressure):
+        p = msg.fluid_pressure - self.p_atm
+        if not math.isfinite(p):
+            self.integ.invalid += 1
+            return
+        self._p = (self._t(msg.header.stamp), p)
+
+    def _on_flow(self, msg: SupplyFlow):
+        t = self._t(msg.header.stamp)
+        if self._p is None or abs(t - self._p[0]) > self.integ.gap_threshold_s:
+            self.stale_pressure += 1
+            return
+        self.integ.add(t, self._p[1], msg.flow)
+
+    def _on_odom(self, msg: Odometry):
+        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self.bad_odom += 1
+            return
+        if self._last_xy is not None:
+            self.distance_m += math.hypot(x - self._last_xy[0], y - self._last_xy[1])
+        self._last_xy = (x, y)
+
+    def _on_reset(self, request, response):
+        self.integ.reset()
+        self.distance_m = 0.0
+        self._last_xy = None
+        self.stale_pressure = 0
+        response.success = True
+        response.message = "energy, distance and counters reset"
+        return response
+
+    def cot(self) -> float:
+        """E/(m g d); 0 while the distance is 0 (as EnergyState documents)."""
+        if self.distance_m <= 0:
+            return 0.0
+        return cost_of_transport(self.integ.energy_j, self.mass_kg, self.distance_m)
+
+    def _publish(self):
+        m = EnergyState()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = "base_link"
+        m.convention = self.convention
+        m.energy = float(self.integ.energy_j)
+        m.power = float(self.integ.power_w)
+        m.distance = float(self.distance_m)
+        m.cost_of_transport = float(self.cot())
+        m.elapsed = float(self.integ.elapsed_s)
+        m.mass = float(self.mass_kg)
+        m.gaps = int(self.integ.gaps)
+        m.out_of_order = int(self.integ.out_of_order)
+        self.pub.publish(m)
+
+    def summary(self) -> str:
+        i = self.integ
+        return (f"energy_monitor summary ({self.convention} convention, eq. 26): "
+                f"E = {i.energy_j:.3f} J over {i.elapsed_s:.3f} s (mean {i.mean_power_w:.3f} W), "
+                f"distance {self.distance_m:.3f} m, CoT {self.cot():.4f} (m = {self.mass_kg} kg), "
+                f"samples {i.samples}, gaps {i.gaps} ({i.gap_time_s:.3f} s not integrated), "
+                f"out_of_order {i.out_of_order}, invalid {i.invalid}, "
+                f"flow without fresh pressure {self.stale_pressure}")
+
+
+def main(args=None):
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    install_signal_handlers()
+    node = None
+    code = 0
+    try:
+        node = EnergyMonitorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as e:
+        print(f"energy_monitor: refusing to start: {e}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            print(node.summary(), flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

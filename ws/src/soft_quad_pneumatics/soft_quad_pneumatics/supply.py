@@ -1,0 +1,126 @@
+"""Simulated regulators, tubes, PMAs and the shared supply (for backend "sim").
+
+Model (estimates from the field notes, not measurements):
+
+* Each of the 15 regulator+tube+PMA channels follows its (dead-time delayed)
+  target as a first-order lag, exhaust slower than fill:
+      dp/dt = (p_target(t - T_d) - p) / tau,  tau = tau_fill if p_target > p else tau_exhaust
+  discretised exactly for a step-constant target: p += (p_t - p)*(1 - exp(-dt/tau)).
+* The target is capped at the supply pressure (a regulator cannot exceed its
+  inlet) and floored at 0 gauge.
+* Volume of PMA i: V_i = A_bore * length_i + V_tube, length_i from eq. (2)
+  (L + l_ji) when the caller passes it, else the rest length L.
+* Air drawn from the supply (isothermal at the ANR temperature 20 degC): the
+  ANR volume that enters PMA i during a step is
+      dV_anr = max(0, d[(p_i + p_atm) * V_i]) / p_ANR,
+  summed over PMAs. Exhaust vents to atmosphere and draws nothing.
+  supply_flow_m3s = sum(dV_anr) / dt  [m^3/s at ANR].
+* Supply pressure: constant compressor pressure (800 kPa gauge, Sec. V-A),
+  optionally with a linear droop with flow, p_s = p_s0 - droop * Q.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .devices import P_ANR_PA, P_ATM_PA
+from .kinetostatics import GEOMETRIC_AREA_M2, NUM_PMAS
+
+from soft_quad_gait.constants import MODULE_LENGTH_M
+
+
+@dataclass
+class SupplyConfig:
+    tau_fill_s: float = 0.15
+    tau_exhaust_s: float = 0.25
+    dead_time_s: float = 0.02
+    supply_pressure_pa: float = 800e3          # gauge, compressor (Sec. V-A)
+    droop_pa_per_m3s: float = 0.0              # linear supply droop with flow
+    pma_bore_area_m2: float = GEOMETRIC_AREA_M2
+    pma_rest_length_m: float = MODULE_LENGTH_M
+    tube_volume_m3: float = math.pi * 0.002 ** 2 * 1.5   # 4 mm ID, 1.5 m per PMA
+    atmospheric_pressure_pa: float = P_ATM_PA
+
+    def validate(self) -> None:
+        for k, v in self.__dict__.items():
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"SupplyConfig.{k} must be finite, got {v!r}")
+        for k in ("tau_fill_s", "tau_exhaust_s", "supply_pressure_pa", "pma_bore_area_m2",
+                  "pma_rest_length_m", "atmospheric_pressure_pa"):
+            if getattr(self, k) <= 0:
+                raise ValueError(f"SupplyConfig.{k} must be > 0")
+        for k in ("dead_time_s", "droop_pa_per_m3s", "tube_volume_m3"):
+            if getattr(self, k) < 0:
+                raise ValueError(f"SupplyConfig.{k} must be >= 0")
+
+
+@dataclass
+class SupplyState:
+    pma_pressure_pa: np.ndarray     # (15,) gauge
+    supply_pressure_pa: float       # gauge, at the regulator inlet
+    supply_flow_m3s: float          # ANR, drawn from the supply during the last step
+    pma_volume_m3: np.ndarray       # (15,) incl. tube
+    t_s: float                      # model time since reset
+
+
+class SupplyModel:
+    """Stateful model; call :meth:`step` with a constant-over-dt target."""
+
+    def __init__(self, config: SupplyConfig | None = None):
+        self.config = config or SupplyConfig()
+        self.config.validate()
+        self.reset()
+
+    def reset(self) -> None:
+        c = self.config
+        self._t = 0.0
+        self._p = np.zeros(NUM_PMAS)
+        self._vol = np.full(NUM_PMAS, c.pma_bore_area_m2 * c.pma_rest_length_m + c.tube_volume_m3)
+        self._delay: deque = deque()   # (time the target was given, target)
+        self._delayed_target = np.zeros(NUM_PMAS)
+        self._flow = 0.0
+        self._ps = c.supply_pressure_pa
+
+    @property
+    def state(self) -> SupplyState:
+        return SupplyState(self._p.copy(), float(self._ps), float(self._flow), self._vol.copy(), self._t)
+
+    def _volume(self, lengths) -> np.ndarray:
+        c = self.config
+        if lengths is None:
+            ln = np.full(NUM_PMAS, c.pma_rest_length_m)
+        else:
+            ln = np.asarray(lengths, dtype=float).reshape(NUM_PMAS)
+            ln = np.where(np.isfinite(ln), np.maximum(ln, 0.0), c.pma_rest_length_m)
+        return c.pma_bore_area_m2 * ln + c.tube_volume_m3
+
+    def step(self, target_pa, dt: float, pma_length_m=None) -> SupplyState:
+        """Advance by ``dt`` [s] with gauge targets (15,); returns the new state.
+
+        Non-finite targets are treated as 0 (vent): the model never invents pressure.
+        """
+        c = self.config
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        tgt = np.asarray(target_pa, dtype=float).reshape(NUM_PMAS)
+        tgt = np.where(np.isfinite(tgt), tgt, 0.0)
+        # dead time: a target takes effect dead_time_s after it was given
+        self._delay.append((self._t, tgt.copy()))
+        t_new = self._t + dt
+        while self._delay and self._delay[0][0] + c.dead_time_s <= t_new - 1e-12:
+            self._delayed_target = self._delay.popleft()[1]
+        eff = np.clip(self._delayed_target, 0.0, self._ps)
+        tau = np.where(eff > self._p, c.tau_fill_s, c.tau_exhaust_s)
+        p_new = self._p + (eff - self._p) * (1.0 - np.exp(-dt / tau))
+        vol_new = self._volume(pma_length_m)
+        pa = c.atmospheric_pressure_pa
+        d_pv = (p_new + pa) * vol_new - (self._p + pa) * self._vol
+        anr = np.maximum(d_pv, 0.0).sum() / P_ANR_PA
+        self._flow = float(anr / dt)
+        self._ps = max(0.0, c.supply_pressure_pa - c.droop_pa_per_m3s * self._flow)
+        self._p, self._vol, self._t = p_new, vol_new, t_new
+        return self.state
