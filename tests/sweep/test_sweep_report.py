@@ -1,0 +1,77 @@
+"""Report logic on hand-made result rows (the sweep itself is tested with the
+real trial API in test_sweep_end_to_end.py): Table V comparison, stability
+criterion, fastest gaits, heatmaps."""
+import json
+
+import pytest
+
+from soft_quad_sweep import paper, storage
+from soft_quad_sweep.grid import GridSpec
+from soft_quad_sweep.report import compare_table_v, make_report, stable_mask
+
+
+def _rows(stable_fn):
+    rows = []
+    for i, p in enumerate(GridSpec.table_iv().points()):
+        ok = stable_fn(p)
+        rows.append(dict(p, key=f"k{i}", index=i, outcome="ok" if ok else "fell",
+                         mean_speed_mps=(0.1 + p["frequency_hz"] * p["stride_radius_m"]) if ok else 0.01,
+                         fell=not ok))
+    return rows
+
+
+def _inside_table_v(p):
+    return all(lo - 1e-9 <= p[k] <= hi + 1e-9 for k, (lo, hi) in paper.TABLE_V.items())
+
+
+def test_region_equal_to_table_v_lists_only_the_off_grid_bound(tmp_path):
+    out = tmp_path / "r.csv"
+    storage.write_rows(out, _rows(_inside_table_v))
+    rep = make_report(out, tmp_path / "rep", heatmaps=False)
+    reg = rep["stable_region"]
+    assert (reg["stride_radius_m"]["low"], reg["stride_radius_m"]["high"]) == (0.04, 0.08)
+    assert (reg["frequency_hz"]["low"], reg["frequency_hz"]["high"]) == (0.65, 0.95)
+    diffs = rep["differences"]
+    # Table V's f upper bound 1.0 Hz is not a Table IV value: the closest we can get is 0.95
+    assert [(d["param"], d["what"]) for d in diffs] == [("frequency_hz", "high")]
+    assert diffs[0]["paper_value_in_grid"] is False
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "f: high bound 0.95 vs paper 1 (paper's bound is not a grid value)" in md
+
+
+def test_differences_are_listed_not_hidden(tmp_path):
+    out = tmp_path / "r.parquet"
+    storage.write_rows(out, _rows(lambda p: (_inside_table_v(p) and p["stride_radius_m"] != 0.06)
+                                  or (p["duty_cycle"] == 0.5 and p["frequency_hz"] == 0.8
+                                      and p["stride_radius_m"] == 0.05)))
+    rep = make_report(out, tmp_path / "rep", heatmaps=True, top=3)
+    texts = [d["text"] for d in rep["differences"]]
+    assert any(t.startswith("D: high bound 0.5 vs paper 0.3") for t in texts)
+    assert "rho: no stable gait at 0.06 inside our region" in texts
+    assert len(rep["fastest"]) == 3
+    speeds = [r["mean_speed_mps"] for r in rep["fastest"]]
+    assert speeds == sorted(speeds, reverse=True)
+    assert len(rep["heatmaps"]) == 10  # every pair of the 5 swept parameters
+    for h in rep["heatmaps"]:
+        assert (tmp_path / "rep" / h).read_bytes()[:4] == b"\x89PNG"
+    json.loads((tmp_path / "rep" / "report.json").read_text())
+
+
+def test_stability_needs_ok_and_headway():
+    import pandas as pd
+    df = pd.DataFrame({"outcome": ["ok", "ok", "fell", "ik_failed", "ok"],
+                       "mean_speed_mps": [0.3, 0.01, 0.5, None, float("nan")]})
+    assert list(stable_mask(df, 0.02)) == [True, False, False, False, False]
+    assert list(stable_mask(df, 0.0)) == [True, True, False, False, False]
+
+
+def test_no_stable_gait_at_all():
+    region = {p: {"low": None, "high": None, "values": [1.0], "stable_values": []}
+              for p in paper.TABLE_V}
+    d = compare_table_v(region)
+    assert len(d) == 5 and all(x["what"] == "no stable gait" for x in d)
+
+
+def test_empty_results_refused(tmp_path):
+    with pytest.raises(ValueError, match="no result rows"):
+        make_report(tmp_path / "none.csv", tmp_path / "rep")
