@@ -167,20 +167,27 @@ def energy_metrics(params, trial: dict, duration_s: float) -> dict:
     """Open-loop pneumatic energy of the gait (eq. 26) and its cost of transport.
 
     Energy: ``soft_quad_pneumatics.energy.gait_energy`` drives the supply model
-    with the gait's commanded curves for the trial's simulated time (gauge
+    with the gait's commanded curves for the trial's gait duration (gauge
     pressure x ANR flow, as the paper's sensors give).  CoT = E / (m g d) with
-    m the robot mass (Table II, 0.85 kg) and d the trial's distance (Sec. V-G).
+    m the robot mass (Table II, 0.85 kg) and d the forward progress
+    ``mean_speed_mps * duration_s`` (Sec. V-G: the paper's robot covered a
+    fixed 3 m; the sim's ``distance_m`` is the path length, which also counts
+    sideways wobble, so it is not used).  The distance is stored as
+    ``cot_distance_m`` (in ``extra_json``).
     """
     from soft_quad_gait.constants import ROBOT_MASS_KG
     from soft_quad_gait.gaits import Gait
     from soft_quad_pneumatics.energy import cost_of_transport, gait_energy
 
-    t = float(trial.get("sim_time_s") or trial.get("duration_s") or duration_s)
+    # the gait's own running time (the trial's duration_s; sim_time_s also
+    # counts the settle phase, during which the robot is only held in stance)
+    t = float(trial.get("duration_s") or duration_s)
     e = gait_energy(Gait(params), t)
     energy = float(e["energy_j"])
-    dist = float(trial.get("distance_m") or 0.0)
+    v = trial.get("mean_speed_mps")
+    dist = max(0.0, float(v) * t) if v is not None and math.isfinite(float(v)) else 0.0
     cot = cost_of_transport(energy, ROBOT_MASS_KG, dist) if dist > 0 else float("inf")
-    return {"energy_j": energy, "cost_of_transport": float(cot)}
+    return {"energy_j": energy, "cost_of_transport": float(cot), "cot_distance_m": dist}
 
 
 __all__ = ["evaluate_point", "DEFAULT_SETTINGS", "METRIC_COLUMNS", "settings_for_key"]

@@ -10,8 +10,8 @@ and invalid gaits ``-2``.
 ``cot``: minimise the cost of transport ``E / (m g d)`` (Sec. V-G), with E the
 open-loop pneumatic energy of the gait from the supply model
 (``soft_quad_pneumatics.energy.gait_energy``, gauge pressure x ANR flow as in
-eq. 26) over the trial's simulated time, m = 0.85 kg (Table II) and d the
-trial's distance.  Unstable trials score ``1e3``, IK/invalid ``1e4``.
+eq. 26) over the trial's gait duration, m = 0.85 kg (Table II) and d the
+forward progress mean_speed_mps x duration.  Unstable trials score ``1e3``, IK/invalid ``1e4``.
 
 Reproducibility: the sampler is ``TPESampler(seed=seed)`` and trials are asked
 and told in batches of ``workers`` (evaluated in parallel, told in order); the
