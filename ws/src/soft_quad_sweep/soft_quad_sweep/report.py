@@ -97,6 +97,28 @@ def compare_table_v(region: dict) -> list[dict]:
     return diffs
 
 
+def ik_differences(df) -> list[dict]:
+    """The paper: IK failed only beyond the grid (rho > 10 cm, x_d > 11 cm,
+    Sec. IV-C).  IK failures inside Table IV's ranges are a difference."""
+    ik = df[df["outcome"] == "ik_failed"]
+    inside = ik
+    for p, (lo, hi) in paper.PAPER_RANGES.items():
+        if p in ik:
+            v = ik[p].astype(float)
+            inside = inside[(v.loc[inside.index] >= lo - 1e-9) & (v.loc[inside.index] <= hi + 1e-9)]
+    if not len(inside):
+        return []
+    parts = []
+    for p in ("stride_radius_m", "x_d_m"):
+        if p in inside:
+            parts.append(f"{paper.LABELS[p][0]} in " + ", ".join(
+                f"{v:g}" for v in sorted(inside[p].astype(float).round(10).unique())))
+    return [{"param": "ik", "what": "ik_failed inside the grid", "paper": "only beyond rho 10 cm / x_d 11 cm",
+             "ours": int(len(inside)),
+             "text": f"IK failed for {len(inside)} gaits inside Table IV's ranges ({'; '.join(parts)}); "
+                     f"the paper reports IK failures only beyond rho > 10 cm and x_d > 11 cm"}]
+
+
 def heatmap(df, stable, a: str, b: str, path: Path, min_speed: float) -> str:
     import matplotlib
     matplotlib.use("Agg")
@@ -154,6 +176,7 @@ def make_report(results, outdir, min_speed_mps: float | None = None, top: int = 
     params = swept_params(df)
     region = stable_region(df, stable, params)
     diffs = compare_table_v(region)
+    diffs += ik_differences(df)
     outcomes = df["outcome"].value_counts().to_dict()
 
     st = df[stable].copy()
@@ -211,6 +234,13 @@ def _markdown(results, df, stable, params, region, diffs, outcomes, fast_rows, p
         L += [f"- {d['text']}" for d in diffs]
     else:
         L.append("- none: every bound matches Table V")
+    bad = df[~df["outcome"].isin(["ok"])]
+    if len(bad):
+        L += ["", "## Why trials were not ok (most common reasons)", ""]
+        reasons = (bad["outcome"] + ": " + bad["message"].fillna("").astype(str)
+                   .str.replace(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", regex=True).str.slice(0, 110))
+        for r, n in reasons.value_counts().head(8).items():
+            L.append(f"- {n} x `{r}`")
     ik = df[df["outcome"] == "ik_failed"]
     if len(ik):
         L += ["", f"## Inverse-kinematics failures ({len(ik)})", ""]
