@@ -290,3 +290,46 @@ def test_invalid_startup_parameters_exit_with_reason(ros_domain, procs):
     p = start(procs, "frequency_hz:=9.0")
     assert p.wait(30) == 2
     assert "frequency_hz" in sqtest.Procs.output(p)
+
+
+def test_keyboard_teleop_in_a_pty(ros_domain, harness, tmp_path):
+    """gait_teleop_keyboard on a pseudo-terminal: keys become Twist / GaitCommand messages."""
+    import os
+    import pty
+    import subprocess
+
+    from geometry_msgs.msg import Twist
+    from soft_quad_msgs.msg import GaitCommand
+    twists, cmds = [], []
+    harness.node.create_subscription(Twist, "cmd_vel", twists.append, 50)
+    harness.node.create_subscription(GaitCommand, "gait_command", cmds.append, 50)
+    master, slave = pty.openpty()
+    exe = sqtest.ws_exe("soft_quad_gait", "gait_teleop_keyboard")
+    log = open(tmp_path / "teleop.log", "wb")
+    q = subprocess.Popen([str(exe), "--ros-args", "-p", "repeat_rate_hz:=20.0"], stdin=slave,
+                         stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    out = lambda: (tmp_path / "teleop.log").read_text(errors="replace")  # noqa: E731
+    try:
+        assert sqtest.wait_for(lambda: harness.node.count_publishers("cmd_vel") > 0, 20.0, spin=harness.spin), out()
+        harness.spin(1.0)
+        os.write(master, b"ww")
+        assert sqtest.wait_for(lambda: any(abs(t.linear.x - 0.1) < 1e-9 for t in twists), 10.0,
+                               spin=harness.spin), out()
+        os.write(master, b"a")
+        assert sqtest.wait_for(lambda: any(t.angular.z > 0.04 for t in twists), 10.0, spin=harness.spin)
+        n = len(twists)
+        harness.spin(0.5)
+        assert len(twists) > n + 3          # repeated while idle (keeps the generator's timeout quiet)
+        os.write(master, b"c")
+        assert sqtest.wait_for(lambda: any(c.gait == GaitCommand.GAIT_CRAWL for c in cmds), 10.0, spin=harness.spin)
+        os.write(master, b"q")
+        assert q.wait(15) == 0, out()
+        harness.spin(0.3)
+        assert twists[-1].linear.x == 0.0 and twists[-1].angular.z == 0.0
+    finally:
+        if q.poll() is None:
+            os.killpg(q.pid, signal.SIGKILL)
+            q.wait(5)
+        log.close()
+        os.close(master)
+        os.close(slave)

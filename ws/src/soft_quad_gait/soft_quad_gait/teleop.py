@@ -17,11 +17,12 @@ on ``gait_command``. Needs a terminal on stdin.
 from __future__ import annotations
 
 import math
+import os
 import select
 import sys
 from dataclasses import dataclass
 
-HELP = __doc__.split("\n\n")[1]
+HELP = "\n\n".join(__doc__.split("\n\n")[1:3])
 
 
 @dataclass
@@ -111,35 +112,46 @@ def main(args=None) -> int:
 
     if rate > 0:
         node.create_timer(1.0 / rate, repeat)
-    old = termios.tcgetattr(sys.stdin)
+
+    def handle(key) -> bool:
+        """Act on one key; False = quit."""
+        action, payload = apply_key(state, key)
+        if action == "twist":
+            send_twist()
+            print(f"linear.x = {state.vx:+.3f} m/s, angular.z = {state.wz:+.3f} rad/s", end="\r\n")
+        elif action == "gait":
+            code, om = payload
+            m = GaitCommand()
+            m.gait = code
+            m.omega_d_rad = float(om)
+            send(gait_pub, m)
+            print(f"gait_command: {('stand', 'trot', 'crawl')[code]}, omega_d = {om:.3f} rad", end="\r\n")
+        elif action == "help":
+            print(HELP.replace("\n", "\r\n"), end="\r\n")
+        elif action == "quit":
+            send_twist()
+            return False
+        return True
+
+    fd = sys.stdin.fileno()
+    old = termios.tcgetattr(fd)
     print(HELP.replace("\n", "\r\n"), end="\r\n")
     try:
-        tty.setcbreak(sys.stdin.fileno())
+        tty.setcbreak(fd)
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.0)
-            r, _, _ = select.select([sys.stdin], [], [], 0.05)
+            r, _, _ = select.select([fd], [], [], 0.05)
             if not r:
                 continue
-            action, payload = apply_key(state, sys.stdin.read(1))
-            if action == "twist":
-                send_twist()
-                print(f"linear.x = {state.vx:+.3f} m/s, angular.z = {state.wz:+.3f} rad/s", end="\r\n")
-            elif action == "gait":
-                code, om = payload
-                m = GaitCommand()
-                m.gait = code
-                m.omega_d_rad = float(om)
-                send(gait_pub, m)
-                print(f"gait_command: {('stand', 'trot', 'crawl')[code]}, omega_d = {om:.3f} rad", end="\r\n")
-            elif action == "help":
-                print(HELP.replace("\n", "\r\n"), end="\r\n")
-            elif action == "quit":
-                send_twist()
+            data = os.read(fd, 64)
+            if not data:          # end of input (terminal closed)
+                break
+            if not all(handle(k) for k in data.decode(errors="ignore")):
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        termios.tcsetattr(sys.stdin, termios.TCSADRAIN, old)
+        termios.tcsetattr(fd, termios.TCSADRAIN, old)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
