@@ -160,11 +160,17 @@ def curves_to_pressures(theta, phi, cal: PneumaticCalibration = DEFAULT_CALIBRAT
 
     Returns (...,15) gauge pressures [Pa], index 3*j + (i - 1), by law (*)
     (eq. 2 then eq. 9, see module doc), clipped to [0, cal.ceiling_pa].
-    Non-finite inputs give non-finite outputs here; the safety layer
-    (safety.safe_voltages) turns those into a vent.
+    A non-finite theta or phi anywhere in a sample makes that whole sample's
+    15 pressures NaN (clipping must not turn an infinite command into a
+    plausible one); the safety layer (safety.safe_voltages) vents on NaN.
     """
-    p = unclipped_pressures(theta, phi, cal)
-    return np.clip(p, 0.0, cal.ceiling_pa)
+    theta, phi = np.broadcast_arrays(np.asarray(theta, dtype=float), np.asarray(phi, dtype=float))
+    with np.errstate(invalid="ignore", over="ignore"):
+        p = np.clip(unclipped_pressures(theta, phi, cal), 0.0, cal.ceiling_pa)
+    bad = ~(np.isfinite(theta).all(-1) & np.isfinite(phi).all(-1))
+    if np.any(bad):
+        p = np.where(bad[..., None], np.nan, p)
+    return p
 
 
 def saturation(theta, phi, cal: PneumaticCalibration = DEFAULT_CALIBRATION) -> np.ndarray:

@@ -1,0 +1,270 @@
+"""The pneumatics and energy_monitor nodes over real DDS between processes."""
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sqtest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pneu_harness import Harness  # noqa: E402
+
+from soft_quad_pneumatics.devices import (P_ATM_PA, itv3050_voltage_for_pressure,
+                                          pfm711_voltage_for_flow, pse530_voltage_for_pressure)
+
+pytestmark = pytest.mark.ros
+HERE = Path(__file__).resolve().parent
+V_CEIL = float(itv3050_voltage_for_pressure(325e3))
+TROT_THETA = [0.3, -0.3, 2.8, -2.8, 0.0]
+TROT_PHI = [1.2, 0.9, 2.5, 0.4, 0.0]
+DIAG_WARN, DIAG_ERROR, DIAG_OK = b"\x01", b"\x02", b"\x00"
+
+
+def _lvl(status):
+    return status.level if isinstance(status.level, bytes) else bytes([status.level])
+
+
+def _spawn_pneumatics(procs, *params, exe=None):
+    args = [sqtest.ws_exe("soft_quad_pneumatics", "pneumatics")] if exe is None else exe
+    args = list(args) + ["--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return procs.spawn(args, name="pneumatics")
+
+
+def _all_within_limits(h):
+    v = np.array([x[1] for x in h.volts])
+    return v.size > 0 and np.all(np.isfinite(v)) and v.min() >= 0.0 and v.max() <= V_CEIL + 1e-9
+
+
+def test_pneumatics_watchdog_vents_and_resumes(ros_domain, rclpy_context, procs):
+    period = 0.01
+    timeout = 0.25
+    p = _spawn_pneumatics(procs, f"watchdog_timeout_s:={timeout}", f"rate_hz:={1 / period}")
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        t_last = h.publish_for(1.0, TROT_THETA, TROT_PHI)
+        assert any(max(v) > 0 for _, v, _ in h.volts), "commands never reached the regulators"
+        n_before = len(h.volts)
+        h.spin(1.0)
+        later = h.volts[n_before:]
+        zeros = [t for t, v, _ in later if max(v) == 0.0 and min(v) == 0.0]
+        assert zeros, "watchdog did not vent"
+        delay = zeros[0] - t_last
+        # within the timeout plus one loop period (+ 100 ms allowance for DDS and scheduling)
+        assert timeout - 0.02 <= delay <= timeout + period + 0.1, delay
+        assert any(_lvl(s) == DIAG_WARN and "watchdog" in s.message for _, s in h.diags)
+        # resumes
+        h.publish_for(0.5, TROT_THETA, TROT_PHI)
+        assert max(h.volts[-1][1]) > 0
+        assert _lvl(h.diags[-1][1]) == DIAG_OK or any(
+            _lvl(s) == DIAG_OK for t, s in h.diags if t > zeros[0])
+        # commanded pressures published and consistent with the voltages
+        assert h.press and max(h.press[-1][1]) <= 325e3
+        assert _all_within_limits(h)
+        # the sim supply reports a pressure (absolute) and a non-negative flow
+        assert h.supply_p[-1] == pytest.approx(800e3 + P_ATM_PA, rel=0.01)
+        assert min(h.supply_q) >= 0 and max(h.supply_q) > 0
+    finally:
+        h.close()
+
+
+def test_pneumatics_bad_input_vents(ros_domain, rclpy_context, procs):
+    p = _spawn_pneumatics(procs, "watchdog_timeout_s:=5.0")
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        for theta, phi in [([math.nan] * 5, TROT_PHI), (TROT_THETA, [math.inf] * 5),
+                           (TROT_THETA, [1e308] * 5), (TROT_THETA, [-0.5] * 5),
+                           (TROT_THETA, [4.0, 0, 0, 0, 0])]:
+            h.publish_for(0.3, TROT_THETA, TROT_PHI)
+            assert max(h.volts[-1][1]) > 0
+            n = len(h.volts)
+            h.pub.publish(h.curves(theta, phi))
+            h.spin(0.3)
+            assert len(h.volts) > n and max(h.volts[-1][1]) == 0.0, (theta, phi)
+            assert any(_lvl(s) == DIAG_ERROR and "rejected" in s.message for _, s in h.diags)
+        # theta outside [-pi, pi] is periodic: wrapped, accepted
+        h.publish_for(0.3, [7.0, -9.0, 3.5, 0, 0], TROT_PHI)
+        assert max(h.volts[-1][1]) > 0
+        assert _all_within_limits(h)
+        # the ceiling can never be set above the hard maximum at run time
+        from rclpy.parameter import Parameter
+        from rcl_interfaces.srv import SetParameters
+        cli = h.node.create_client(SetParameters, "/pneumatics/set_parameters")
+        assert cli.wait_for_service(timeout_sec=5.0)
+        for name, val in [("ceiling_pa", 400e3), ("hard_max_pa", 900e3)]:
+            fut = cli.call_async(SetParameters.Request(
+                parameters=[Parameter(name, value=val).to_parameter_msg()]))
+            end = time.monotonic() + 5
+            while not fut.done() and time.monotonic() < end:
+                h.spin(0.05)
+            assert fut.done() and not fut.result().results[0].successful, name
+        h.publish_for(0.3, [math.pi] * 5, [math.pi] * 5)
+        assert max(h.volts[-1][1]) == pytest.approx(V_CEIL)
+    finally:
+        h.close()
+    assert procs.stop(p, signal.SIGINT) == 0
+
+
+def test_pneumatics_sigterm_leaves_zero_volts(ros_domain, rclpy_context, procs):
+    p = _spawn_pneumatics(procs, "watchdog_timeout_s:=5.0")
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        h.publish_for(0.5, TROT_THETA, TROT_PHI)
+        assert max(h.volts[-1][1]) > 0
+        p.send_signal(signal.SIGTERM)
+        end = time.monotonic() + 10
+        while p.poll() is None and time.monotonic() < end:
+            h.spin(0.05)
+        h.spin(0.3)
+        assert p.returncode == 0, procs.output(p)
+        assert h.volts[-1][1] == [0.0] * 15
+    finally:
+        h.close()
+
+
+def test_pneumatics_nidaqmx_backend_with_fake_daq(ros_domain, rclpy_context, procs, tmp_path):
+    log = tmp_path / "daq.jsonl"
+    p_supply, q_supply = 600e3, 30.0 / 60000
+    env = {"FAKE_DAQ_LOG": str(log),
+           "FAKE_DAQ_AI_VOLTS": f"{float(pse530_voltage_for_pressure(p_supply))},"
+                                f"{float(pfm711_voltage_for_flow(q_supply))}"}
+    args = [sys.executable, HERE / "run_pneumatics_fake_daq.py", "--ros-args", "-p", "backend:=nidaqmx",
+            "-p", "ao_channels:=Dev1/ao0:14", "-p", "ai_pressure_channel:=Dev2/ai3",
+            "-p", "ai_flow_channel:=Dev2/ai4", "-p", "ai_sample_rate_hz:=500.0",
+            "-p", "watchdog_timeout_s:=5.0"]
+    p = procs.spawn(args, name="pneumatics_fake_daq", env=env)
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        h.publish_for(0.5, TROT_THETA, TROT_PHI)
+        sent = h.volts[-1][1]
+        assert max(sent) > 0
+        assert h.supply_p[-1] == pytest.approx(p_supply + P_ATM_PA, rel=1e-6)
+        assert h.supply_q[-1] == pytest.approx(q_supply, rel=1e-6)
+        p.send_signal(signal.SIGTERM)
+        end = time.monotonic() + 10
+        while p.poll() is None and time.monotonic() < end:
+            h.spin(0.05)
+        assert p.returncode == 0, procs.output(p)
+    finally:
+        h.close()
+    ev = [json.loads(x) for x in log.read_text().splitlines()]
+    ao = [e for e in ev if e["event"] == "add_ao_voltage_chan"]
+    assert len(ao) == 1 and ao[0]["channels"] == [f"Dev1/ao{i}" for i in range(15)]
+    assert ao[0]["min_val"] == 0.0 and ao[0]["max_val"] == 10.0
+    ai = [e for e in ev if e["event"] == "add_ai_voltage_chan"]
+    assert [c for e in ai for c in e["channels"]] == ["Dev2/ai3", "Dev2/ai4"]
+    tm = [e for e in ev if e["event"] == "cfg_samp_clk_timing"]
+    from nidaqmx.constants import AcquisitionType
+    assert tm and tm[0]["rate"] == 500.0 and tm[0]["sample_mode"] == AcquisitionType.CONTINUOUS.value
+    writes = [e["data"] for e in ev if e["event"] == "write"]
+    assert writes[0] == [0.0] * 15                         # starts vented
+    assert any(np.allclose(w, sent) for w in writes)       # what was published is what was written
+    assert all(min(w) >= 0 and max(w) <= V_CEIL + 1e-9 for w in writes)
+    assert writes[-1] == [0.0] * 15                        # vented on SIGTERM
+    last_write = max(i for i, e in enumerate(ev) if e["event"] == "write")
+    clears = [i for i, e in enumerate(ev) if e["event"] == "clear_task"]
+    assert len(clears) == 2 and min(clears) > last_write   # tasks released after venting
+
+
+def test_pneumatics_nidaqmx_refuses_without_driver(ros_domain, procs):
+    """The real nidaqmx package, no NI-DAQmx driver on this machine: clear refusal, exit 1."""
+    p = _spawn_pneumatics(procs, "backend:=nidaqmx")
+    p.wait(30)
+    out = procs.output(p)
+    assert p.returncode == 1, out
+    assert "refusing to start" in out and "NI-DAQmx driver is not installed" in out
+
+
+def test_pneumatics_fake_daq_wrong_channel_count_refuses(ros_domain, procs, tmp_path):
+    args = [sys.executable, HERE / "run_pneumatics_fake_daq.py", "--ros-args", "-p", "backend:=nidaqmx",
+            "-p", "ao_channels:=Dev1/ao0:13"]
+    p = procs.spawn(args, name="pneumatics_fake_daq", env={"FAKE_DAQ_LOG": str(tmp_path / "d.jsonl")})
+    p.wait(30)
+    out = procs.output(p)
+    assert p.returncode == 1 and "need exactly 15" in out, out
+
+
+def test_energy_monitor_over_dds(ros_domain, rclpy_context, procs):
+    from builtin_interfaces.msg import Time
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import FluidPressure
+    from soft_quad_msgs.msg import EnergyState, SupplyFlow
+    from std_srvs.srv import Trigger
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    p = procs.spawn([sqtest.ws_exe("soft_quad_pneumatics", "energy_monitor"), "--ros-args",
+                     "-p", "publish_rate_hz:=20.0"], name="energy_monitor")
+    node = rclpy.create_node("energy_test", context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    got = []
+    node.create_subscription(EnergyState, "energy", got.append, 10)
+    pp = node.create_publisher(FluidPressure, "supply/pressure", 50)
+    pq = node.create_publisher(SupplyFlow, "supply/flow", 50)
+    po = node.create_publisher(Odometry, "odom", 50)
+    cli = node.create_client(Trigger, "energy_monitor/reset")
+
+    def spin(dt):
+        end = time.monotonic() + dt
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.005)
+
+    try:
+        assert sqtest.wait_for(lambda: pq.get_subscription_count() and got and cli.service_is_ready(),
+                               15, spin=spin), procs.output(p)
+        # synthetic stamps: constant P = 500 kPa gauge, Q = 20 L/min for 4 s at 50 Hz, then one
+        # out-of-order sample and a 2 s gap; odometry moves 1.0 m in x
+        P, Q = 500e3, 20 / 60000
+        t0 = 1000.0
+
+        def stamp(t):
+            return Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))
+
+        def send(t, x=None):
+            m = FluidPressure()
+            m.header.stamp = stamp(t)
+            m.fluid_pressure = P + P_ATM_PA
+            pp.publish(m)
+            f = SupplyFlow()
+            f.header.stamp = stamp(t)
+            f.flow = Q
+            pq.publish(f)
+            if x is not None:
+                o = Odometry()
+                o.header.stamp = stamp(t)
+                o.pose.pose.position.x = x
+                po.publish(o)
+            spin(0.004)
+
+        for k in range(201):
+            send(t0 + k * 0.02, x=k * 0.005)
+        send(t0 + 2.0)            # out of order (older than the last)
+        send(t0 + 6.0)            # gap of 2 s: counted, not integrated
+        spin(0.5)
+        last = got[-1]
+        assert last.convention == "gauge"
+        assert last.energy == pytest.approx(P * Q * 4.0, rel=1e-6)
+        assert last.elapsed == pytest.approx(4.0, rel=1e-6)
+        assert last.out_of_order == 1 and last.gaps == 1
+        assert last.distance == pytest.approx(1.0, rel=1e-6)
+        assert last.cost_of_transport == pytest.approx(P * Q * 4.0 / (0.85 * 9.80665 * 1.0), rel=1e-6)
+        fut = cli.call_async(Trigger.Request())
+        assert sqtest.wait_for(fut.done, 5, spin=spin) and fut.result().success
+        spin(0.3)
+        assert got[-1].energy == 0.0 and got[-1].distance == 0.0 and got[-1].gaps == 0
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+    assert procs.stop(p, signal.SIGTERM) == 0
+    assert "energy_monitor summary (gauge convention" in procs.output(p)
