@@ -360,3 +360,14 @@ def test_any_params_valid_or_clear_error(gait, f, rho, D, xd, dt, lam, om):
     assert np.all((ph >= 0) & (ph <= math.pi))
     # full pose: limb_transform on every module works
     assert np.all(np.isfinite(limb_transform(th, ph)))
+
+
+def test_table_iv_delta_t_column_against_eq20():
+    """Table IV's Delta t column is tau (k - D) with k - D ~ 1/3 (eq. 20), i.e. k ~ D + 1/3:
+    0.95, 0.67, 0.51, 0.42 s at 0.35, 0.50, 0.65, 0.80 Hz; Fig. 5 (tau = 4 s) uses 1.34 s,
+    while the table's 1.67 s for 0.25 Hz gives 0.42 (the paper is inconsistent there)."""
+    for f, dt in ((0.35, 0.95), (0.50, 0.67), (0.65, 0.51), (0.80, 0.42), (0.25, 1.34)):
+        assert dt * f == pytest.approx(1 / 3, abs=0.005)
+    assert 1.67 * 0.25 == pytest.approx(0.4175)
+    # with our reading the best trot's stance is k = 0.536 of the cycle
+    assert Gait(PAPER_BEST_TROT).stance_fraction == pytest.approx(0.536)
