@@ -292,3 +292,26 @@ def test_cot_and_eq27():
     assert energy_saving_percent(3.89, 2.14) == pytest.approx(44.99, abs=0.01)
     with pytest.raises(ValueError):
         energy_saving_percent(0.0, 1.0)
+
+
+# --- open-loop gait energy (uses the gait library) ----------------------------
+def test_gait_energy_trot_stand():
+    from soft_quad_gait.gaits import Gait, GaitParams, PAPER_BEST_TROT
+    from soft_quad_pneumatics.energy import gait_energy
+
+    trot = gait_energy(Gait(PAPER_BEST_TROT), 5.0)
+    assert trot["energy_j"] > 0 and trot["duration_s"] == pytest.approx(5.0)
+    assert trot["mean_power_w"] == pytest.approx(trot["energy_j"] / 5.0, rel=1e-2)
+    # gauge convention with a constant 800 kPa supply: E = p_s * (ANR air volume), up to the trapezoid
+    assert trot["energy_j"] == pytest.approx(800e3 * trot["air_anr_m3"], rel=0.01)
+    stand_fill = gait_energy(Gait(GaitParams(gait="stand")), 5.0)
+    stand = gait_energy(Gait(GaitParams(gait="stand")), 5.0, include_fill=False)
+    assert stand["energy_j"] == pytest.approx(0.0, abs=1e-6)
+    assert stand_fill["energy_j"] > 100.0          # inflating 15 PMAs to 162.5 kPa
+    periodic = gait_energy(Gait(PAPER_BEST_TROT), 5.0, include_fill=False)
+    assert 0 < periodic["energy_j"] < trot["energy_j"]
+    assert gait_energy(Gait(PAPER_BEST_TROT), 5.0)["energy_j"] == trot["energy_j"]   # deterministic
+    ab = gait_energy(Gait(PAPER_BEST_TROT), 5.0, convention="absolute")
+    assert ab["energy_j"] > trot["energy_j"]
+    with pytest.raises(ValueError):
+        gait_energy(Gait(PAPER_BEST_TROT), float("nan"))

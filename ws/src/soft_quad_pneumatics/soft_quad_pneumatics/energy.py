@@ -133,13 +133,17 @@ def energy_saving_percent(e_baseline_j: float, e_j: float) -> float:
 
 
 def gait_energy(gait, duration_s: float, dt: float = 0.01, supply=None, calibration=None,
-                convention: str = "gauge") -> dict:
+                convention: str = "gauge", include_fill: bool = True) -> dict:
     """Open-loop energy of a gait: commanded curves -> pressures -> supply model -> eq. (26).
 
     ``gait`` is a soft_quad_gait Gait (uses ``sample_array``); ``supply`` a
     SupplyModel (reset here) or SupplyConfig or None; ``calibration`` a
     PneumaticCalibration or None. The pressures pass through the same safety
     clamp as the node. PMA volumes follow the commanded lengths (eq. 2).
+    ``include_fill``: start from vented PMAs (True, default: the energy
+    includes inflating the robot from 0 to its first pose, as on the real
+    robot) or from the steady state of the first command (False: the
+    periodic cost of the gait alone).
     Returns energy_j, mean_power_w, duration_s, air_anr_m3, peak_flow_m3s.
     """
     from .kinetostatics import DEFAULT_CALIBRATION, curves_to_pressures, pma_lengths_from_curves
@@ -159,6 +163,8 @@ def gait_energy(gait, duration_s: float, dt: float = 0.01, supply=None, calibrat
     p = curves_to_pressures(theta, phi, cal)
     lengths = pma_lengths_from_curves(theta, phi, cal)
     integ = EnergyIntegrator(convention, gap_threshold_s=max(10 * dt, 0.5))
+    if not include_fill:
+        supply.settle(check_pressures(p[0], cal.ceiling_pa, cal.hard_max_pa).pressures_pa, lengths[0])
     s = supply.state
     integ.add(0.0, s.supply_pressure_pa, 0.0)
     air = 0.0

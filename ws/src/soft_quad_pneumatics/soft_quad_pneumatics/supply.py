@@ -88,6 +88,17 @@ class SupplyModel:
     def state(self) -> SupplyState:
         return SupplyState(self._p.copy(), float(self._ps), float(self._flow), self._vol.copy(), self._t)
 
+    def settle(self, target_pa, pma_length_m=None) -> SupplyState:
+        """Jump to the steady state of a held target (no air accounted): a pre-inflated start."""
+        tgt = np.asarray(target_pa, dtype=float).reshape(NUM_PMAS)
+        tgt = np.where(np.isfinite(tgt), tgt, 0.0)
+        self._p = np.clip(tgt, 0.0, self._ps)
+        self._delayed_target = self._p.copy()
+        self._delay.clear()
+        self._vol = self._volume(pma_length_m)
+        self._flow = 0.0
+        return self.state
+
     def _volume(self, lengths) -> np.ndarray:
         c = self.config
         if lengths is None:
