@@ -315,3 +315,38 @@ def test_gait_energy_trot_stand():
     assert ab["energy_j"] > trot["energy_j"]
     with pytest.raises(ValueError):
         gait_energy(Gait(PAPER_BEST_TROT), float("nan"))
+
+
+# --- the node's exact command path (command.py) -------------------------------
+@settings(max_examples=400, deadline=None)
+@given(st.one_of(arrays(np.float64, 5, elements=_any_float), st.lists(_any_float, max_size=7)),
+       st.one_of(arrays(np.float64, 5, elements=_any_float),
+                 arrays(np.float64, 5, elements=st.floats(0, math.pi)),
+                 st.lists(st.one_of(_any_float, st.none()), max_size=7)),
+       st.floats(1e3, 900e3), st.floats(1e3, 900e3))
+def test_fuzz_node_command_path(theta, phi, ceiling, hard_max):
+    from soft_quad_pneumatics.command import command_from_curves
+    ceiling = min(ceiling, hard_max)
+    cal = PneumaticCalibration(ceiling_pa=ceiling, hard_max_pa=hard_max,
+                               baseline_pressure_pa=ceiling / 2)
+    res, lengths = command_from_curves(theta, phi, cal, hard_max)
+    v = res.voltages
+    assert v.shape == (15,) and np.all(np.isfinite(v))
+    assert np.all(v >= 0.0) and np.all(v <= voltage_ceiling(ceiling, hard_max) + 1e-12)
+    assert np.all(v <= max(0.0, float(dv.itv3050_voltage_for_pressure(ceiling))) + 1e-12)
+    if res.vented:
+        assert np.all(v == 0) and lengths is None and res.reason
+    else:
+        assert lengths.shape == (15,) and np.all(np.isfinite(lengths))
+
+
+def test_command_path_rejections():
+    from soft_quad_pneumatics.command import command_from_curves, validate_curves
+    cal = DEFAULT_CALIBRATION
+    for th, ph, why in [([0] * 5, [4.0] * 5, "outside"), ([0] * 5, [-0.1] * 5, "outside"),
+                        ([np.nan] * 5, [0] * 5, "non-finite"), ([0] * 4, [0] * 5, "need 5"),
+                        (["a"] * 5, [0] * 5, "malformed")]:
+        res, _ = command_from_curves(th, ph, cal, 350e3)
+        assert res.vented and why in res.reason and np.all(res.voltages == 0)
+    th, _ = validate_curves([7.0, -7.0, math.pi, -math.pi, 0], [0] * 5)
+    assert np.all(th >= -math.pi) and np.all(th < math.pi)

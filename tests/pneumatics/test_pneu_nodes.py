@@ -113,6 +113,52 @@ def test_pneumatics_bad_input_vents(ros_domain, rclpy_context, procs):
     assert procs.stop(p, signal.SIGINT) == 0
 
 
+def test_pneumatics_fuzzed_limb_curves_over_dds(ros_domain, rclpy_context, procs):
+    """Hypothesis-generated LimbCurves into the real node: no voltage ever outside [0, V(ceiling)]."""
+    from hypothesis import HealthCheck, given, settings, strategies as st
+
+    p = _spawn_pneumatics(procs, "watchdog_timeout_s:=5.0")
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        f = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10, 10),
+                      st.sampled_from([0.0, math.pi, -math.pi, 1e308, -1e308]))
+        sent = []
+
+        @settings(max_examples=150, deadline=None, database=None,
+                  suppress_health_check=list(HealthCheck))
+        @given(st.lists(f, min_size=5, max_size=5), st.lists(f, min_size=5, max_size=5))
+        def fire(theta, phi):
+            h.pub.publish(h.curves(theta, phi))
+            sent.append((theta, phi))
+            h.spin(0.004)
+
+        fire()
+        h.spin(0.5)
+        assert len(h.volts) >= 0.9 * len(sent), (len(h.volts), len(sent))
+        assert _all_within_limits(h)
+        assert p.poll() is None, "node died on fuzzed input: " + procs.output(p)
+    finally:
+        h.close()
+
+
+def test_pneumatics_hard_max_raised_explicitly(ros_domain, rclpy_context, procs):
+    """Raising hard_max_pa at launch is the only way to a higher ceiling."""
+    p = _spawn_pneumatics(procs, "hard_max_pa:=450000.0", "ceiling_pa:=400000.0",
+                          "baseline_pressure_pa:=200000.0", "effective_area_m2:=0.0001",
+                          "watchdog_timeout_s:=5.0")
+    h = Harness(rclpy_context)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        h.publish_for(0.3, [math.pi] * 5, [math.pi] * 5)
+        assert max(h.volts[-1][1]) == pytest.approx(float(itv3050_voltage_for_pressure(400e3)))
+    finally:
+        h.close()
+    q = _spawn_pneumatics(procs, "ceiling_pa:=400000.0")      # above the default hard max
+    q.wait(30)
+    assert q.returncode == 1 and "hard_max" in procs.output(q), procs.output(q)
+
+
 def test_pneumatics_sigterm_leaves_zero_volts(ros_domain, rclpy_context, procs):
     p = _spawn_pneumatics(procs, "watchdog_timeout_s:=5.0")
     h = Harness(rclpy_context)

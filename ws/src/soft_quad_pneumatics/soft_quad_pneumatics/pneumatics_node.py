@@ -40,28 +40,14 @@ from soft_quad_msgs.msg import LimbCurves, PmaPressures, RegulatorVoltages, Supp
 from ._ros_util import declare, install_signal_handlers
 from .backends import BackendError, NidaqmxBackend, SimBackend
 from .devices import ITV3050_P_MAX_PA, P_ATM_PA
-from .kinetostatics import (NUM_PMAS, PneumaticCalibration, curves_to_pressures,
-                            pma_lengths_from_curves)
-from .safety import check_pressures, voltage_ceiling
+from .command import command_from_curves, validate_curves  # noqa: F401 (re-exported)
+from .kinetostatics import NUM_PMAS, PneumaticCalibration
+from .safety import voltage_ceiling
 from .supply import SupplyConfig
 
 _D = PneumaticCalibration()
 _S = SupplyConfig()
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-
-
-def validate_curves(theta, phi):
-    """Return (theta_wrapped (5,), phi (5,)) or raise ValueError with the reason."""
-    th = np.asarray(theta, dtype=float)
-    ph = np.asarray(phi, dtype=float)
-    if th.shape != (5,) or ph.shape != (5,):
-        raise ValueError(f"need 5 theta and 5 phi values, got {th.shape} and {ph.shape}")
-    if not (np.all(np.isfinite(th)) and np.all(np.isfinite(ph))):
-        raise ValueError(f"non-finite curve parameters: theta={th.tolist()} phi={ph.tolist()}")
-    if np.any(ph < -1e-9) or np.any(ph > math.pi + 1e-9):
-        raise ValueError(f"phi outside [0, pi]: {ph.tolist()}")
-    th = (th + math.pi) % (2 * math.pi) - math.pi
-    return th, np.clip(ph, 0.0, math.pi)
 
 
 class PneumaticsNode(Node):
@@ -168,21 +154,13 @@ class PneumaticsNode(Node):
 
     # --- commands ---
     def _on_curves(self, msg: LimbCurves):
-        try:
-            theta, phi = validate_curves(msg.theta, msg.phi)
-        except ValueError as e:
-            self.rejected += 1
-            self._vent(f"rejected limb_curves: {e}", _ERROR)
-            self.get_logger().error(f"rejected limb_curves, venting: {e}",
-                                    throttle_duration_sec=1.0)
-            return
-        p = curves_to_pressures(theta, phi, self.cal)
-        res = check_pressures(p, self.cal.ceiling_pa, self.hard_max)
+        res, lengths = command_from_curves(msg.theta, msg.phi, self.cal, self.hard_max)
         if res.vented:
             self.rejected += 1
-            self._vent(f"safety vent: {res.reason}", _ERROR)
+            self._vent(res.reason, _ERROR)
+            self.get_logger().error(f"{res.reason}; all PMAs vented", throttle_duration_sec=1.0)
             return
-        if not self._write(res.voltages, pma_lengths_from_curves(theta, phi, self.cal)):
+        if not self._write(res.voltages, lengths):
             return
         self.commands += 1
         self.last_cmd_time = self.get_clock().now()
