@@ -371,3 +371,22 @@ def test_table_iv_delta_t_column_against_eq20():
     assert 1.67 * 0.25 == pytest.approx(0.4175)
     # with our reading the best trot's stance is k = 0.536 of the cycle
     assert Gait(PAPER_BEST_TROT).stance_fraction == pytest.approx(0.536)
+
+
+@pytest.mark.parametrize("params", [PAPER_BEST_TROT, GaitParams(stride_radius_m=0.04),
+                                    GaitParams(stride_radius_m=0.04, heel_offset_m=0.08),
+                                    GaitParams(x_d_m=0.08, duty_cycle=0.3)])
+def test_min_turn_radius(params):
+    from soft_quad_gait.gaits import min_turn_radius_m
+    lam = min_turn_radius_m(params)
+    for sign in (1, -1):
+        Gait(GaitParams(**{**params.to_dict(), "turn_radius_m": sign * lam * 1.001}))
+        with pytest.raises(GaitError, match="tight|d_I"):
+            Gait(GaitParams(**{**params.to_dict(), "turn_radius_m": sign * lam * 0.999}))
+    if params.heel_offset_m == 0.08:
+        assert lam < 0.40          # the paper's 40 cm turn with rho_I = 4 cm works with d = 8 cm
+
+
+def test_min_turn_radius_in_error_message():
+    with pytest.raises(GaitError, match=r"tightest feasible turn radius 0\.898 m"):
+        Gait(GaitParams(turn_radius_m=0.5))

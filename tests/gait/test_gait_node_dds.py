@@ -262,6 +262,10 @@ def test_runtime_parameters_sim_time_and_standing(ros_domain, procs, harness):
     assert not res.successful
     res = harness.set_params(turn_radius_m=0.2)     # tighter than feasible
     assert not res.successful and "tight" in res.reason
+    res = harness.set_params(turn_radius_m=float("nan"))
+    assert not res.successful
+    res = harness.set_params(gait="gallop")
+    assert not res.successful and "unknown gait" in res.reason
     tick(300)
     t0 = sim["t"]
     tick(200)

@@ -113,6 +113,7 @@ __all__ = [
     "outer_stride_radius",
     "body_bend",
     "stance_fraction_trot",
+    "min_turn_radius_m",
 ]
 
 GAITS = ("trot", "crawl", "stand")
@@ -262,6 +263,33 @@ def body_bend(turn_radius_m, L=MODULE_LENGTH_M):
     return (-math.pi / 2 if lam > 0 else math.pi / 2), L / abs(lam)
 
 
+def min_turn_radius_m(params: GaitParams) -> float:
+    """Tightest feasible |lambda| [m] for these parameters (their turn_radius_m is ignored).
+
+    At the limit the outer stride is the largest reachable one, rho_O = rho_max, and
+    eq. (24) solved for lambda gives lambda_min = (d_O rho_I + d_I rho_max) / (rho_max - rho_I);
+    it must also exceed d_I (eq. 21) and L/pi (phi_B <= pi, eq. 25). inf if rho_I itself is
+    at the reach limit. Raises GaitError for invalid parameters.
+    """
+    base = GaitParams(**{**params.to_dict(), "turn_radius_m": 0.0, "gait": "trot"})
+    _check_fields(base)
+    L = MODULE_LENGTH_M
+    rho_i = float(params.stride_radius_m)
+    rmax = _max_reachable_rho(params.x_d_m, params.duty_cycle, L)
+    if rho_i >= rmax:
+        return math.inf
+    try:
+        if params.heel_offset_m > 0.0:
+            d_i = d_o = float(params.heel_offset_m)
+        else:
+            d_i = _heel_lateral_distance(rho_i, params.x_d_m, params.duty_cycle, L)
+            d_o = _heel_lateral_distance(rmax, params.x_d_m, params.duty_cycle, L)
+    except UnreachableError as e:
+        raise GaitError(f"turn unreachable: {e}") from None
+    lam = (d_o * rho_i + d_i * rmax) / (rmax - rho_i)
+    return max(lam, d_i, L / PHI_MAX_RAD)
+
+
 def _heel_lateral_distance(rho, x_d, duty_cycle, L=MODULE_LENGTH_M):
     """d = z_j of the heel at the middle of the chord (eq. 5c after eq. 6)."""
     xg = x_d + rho * math.cos(math.pi * duty_cycle)
@@ -404,9 +432,11 @@ class Gait:
 
         if h(rmax) < 0.0:
             need = outer_stride_radius(lam, rho_i, d_o(rmax), d_i)
+            lam_min = (d_o(rmax) * rho_i + d_i * rmax) / (rmax - rho_i) if rmax > rho_i else math.inf
             raise GaitError(f"turn radius {lam:.3f} m too tight for rho_I = {rho_i:.3f} m: eq. (24) needs "
                             f"an outer stride rho_O >= {need:.4f} m but at most {rmax:.4f} m is reachable "
-                            f"at x_d = {p.x_d_m:g} m, D = {p.duty_cycle:g}")
+                            f"at x_d = {p.x_d_m:g} m, D = {p.duty_cycle:g} (tightest feasible turn radius "
+                            f"{lam_min:.3f} m)")
         lo, hi = rho_i, rmax
         for _ in range(60):
             mid = 0.5 * (lo + hi)

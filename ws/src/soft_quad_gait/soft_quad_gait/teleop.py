@@ -78,6 +78,7 @@ def main(args=None) -> int:
     import rclpy
     from geometry_msgs.msg import Twist
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
     from soft_quad_msgs.msg import GaitCommand
 
@@ -130,6 +131,8 @@ def main(args=None) -> int:
             print(HELP.replace("\n", "\r\n"), end="\r\n")
         elif action == "quit":
             send_twist()
+            # make sure the zero Twist is delivered before the node goes away
+            twist_pub.wait_for_all_acked(Duration(seconds=1.0))
             return False
         return True
 
@@ -150,6 +153,9 @@ def main(args=None) -> int:
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():      # not a shutdown race (see node.main)
+            raise
     finally:
         termios.tcsetattr(fd, termios.TCSADRAIN, old)
         node.destroy_node()
