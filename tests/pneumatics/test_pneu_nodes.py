@@ -314,3 +314,35 @@ def test_energy_monitor_over_dds(ros_domain, rclpy_context, procs):
         node.destroy_node()
     assert procs.stop(p, signal.SIGTERM) == 0
     assert "energy_monitor summary (gauge convention" in procs.output(p)
+
+
+def test_pneumatics_and_energy_monitor_end_to_end(ros_domain, rclpy_context, procs):
+    """Trot curves from the gait library -> pneumatics (sim supply) -> energy_monitor."""
+    from soft_quad_gait.gaits import Gait, PAPER_BEST_TROT
+    from soft_quad_msgs.msg import EnergyState
+
+    p = _spawn_pneumatics(procs, "watchdog_timeout_s:=1.0")
+    e = procs.spawn([sqtest.ws_exe("soft_quad_pneumatics", "energy_monitor")], name="energy_monitor")
+    h = Harness(rclpy_context)
+    got = []
+    h.node.create_subscription(EnergyState, "energy", got.append, 10)
+    try:
+        assert h.wait_connected(), procs.output(p)
+        assert sqtest.wait_for(lambda: got, 15, spin=h.spin), procs.output(e)
+        gait = Gait(PAPER_BEST_TROT)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 2.5:
+            s = gait.sample(time.monotonic() - t0)
+            h.pub.publish(h.curves(s.theta, s.phi))
+            h.spin(0.01)
+        h.spin(0.5)
+        last = got[-1]
+        assert last.energy > 0 and last.gaps == 0 and last.out_of_order == 0
+        assert last.elapsed > 2.5
+        # gauge convention, 800 kPa constant supply: mean power = 800 kPa * mean flow > 0
+        assert 0 < last.energy / last.elapsed < 800e3 * 100 / 60000 * 15
+        assert _all_within_limits(h)
+    finally:
+        h.close()
+    assert procs.stop(e, signal.SIGINT) == 0
+    assert "energy_monitor summary" in procs.output(e)

@@ -24,6 +24,7 @@ Safety behaviour:
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 
@@ -292,8 +293,10 @@ def main(args=None):
         if node is not None:
             try:
                 node.shutdown_safe()
-            except KeyboardInterrupt:  # a second signal during shutdown: vent again, then go
-                node.backend.vent()
+            except KeyboardInterrupt:  # a second signal during shutdown: vent, release, go
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                node.backend.close()
             node.destroy_node()
         rclpy.try_shutdown()
     return code
