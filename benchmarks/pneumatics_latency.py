@@ -28,11 +28,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--rates", default="50,100,200,500,1000,2000,4000")
+    ap.add_argument("--node-rate-hz", type=float, default=100.0, help="the node's rate_hz (watchdog/sensor loop)")
     ap.add_argument("--domain", type=int, default=1 + (int(os.environ.get("SOFT_QUAD_DOMAIN_BASE", "0")) + 9) % 100)
     a = ap.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([str(EXE), "--ros-args", "-p", "watchdog_timeout_s:=2.0"], env=env,
+    proc = subprocess.Popen([str(EXE), "--ros-args", "-p", "watchdog_timeout_s:=2.0",
+                             "-p", f"rate_hz:={a.node_rate_hz}"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
