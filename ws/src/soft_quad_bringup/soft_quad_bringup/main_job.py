@@ -55,9 +55,15 @@ def gait_overrides(args) -> dict:
     if args.profile == "trot":
         p["gait"] = "trot"
     elif args.profile in ("turn-left", "turn-right"):
+        # The paper's turning experiments (Fig. 11, Table VII): inner stride
+        # rho_I = 4 cm, and eq. (24) with the heel distance d = 8 cm that its
+        # worked example implies (rho_O = 6 cm at lambda = 40 cm); see the
+        # soft_quad_gait README for why d from the kinematics differs.
         p["gait"] = "trot"
         r = abs(args.turn_radius_cm) / 100.0
         p["turn_radius_m"] = r if args.profile == "turn-left" else -r
+        p["stride_radius_m"] = 0.04
+        p["heel_offset_m"] = 0.08
     elif args.profile == "crawl":
         p["gait"] = "crawl"
         p["omega_d_rad"] = float(args.omega_d)
@@ -66,26 +72,39 @@ def gait_overrides(args) -> dict:
     return p
 
 
+def _node_config(package: str, node: str) -> list[Path]:
+    """The package's own parameter file for ``node`` (``share/<pkg>/config/<node>.yaml``)."""
+    f = _share_config(package) / f"{node}.yaml"
+    return [f] if f.is_file() else []
+
+
 def build_graph(args, out_dir: Path) -> list[NodeSpec]:
-    cfg = _share_config("soft_quad_bringup")
+    """The five nodes with their packages' YAML files and this run's overrides.
+
+    Start order recorder, energy_monitor, pneumatics, sim, gait_generator; the
+    runner stops them in reverse, so the recorder closes the bag last and
+    holds the energy monitor's final state.
+    """
     sim_time = {"use_sim_time": True}
     sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui)}
     if args.video:
-        sim_params["video_path"] = str(out_dir / "gait.gif")
-    specs = [
+        sim_params["record_path"] = str(out_dir / "gait.gif")
+    meta = f"[profile={args.profile},duration_s={args.duration_s:g}]"
+    return [
         NodeSpec("recorder", "soft_quad_analysis", "recorder",
-                 param_files=[cfg / "recorder.yaml"],
-                 params={**sim_time, "output": str(out_dir / "bag"),
-                         "metadata": json.dumps({"soft_quad.profile": args.profile})}),
+                 param_files=_node_config("soft_quad_analysis", "recorder"),
+                 params={**sim_time, "output": str(out_dir / "bag"), "metadata": meta}),
         NodeSpec("energy_monitor", "soft_quad_pneumatics", "energy_monitor",
-                 param_files=[cfg / "energy_monitor.yaml"], params=sim_time),
+                 param_files=_node_config("soft_quad_pneumatics", "energy_monitor"), params=sim_time),
         NodeSpec("pneumatics", "soft_quad_pneumatics", "pneumatics",
-                 param_files=[cfg / "pneumatics.yaml"], params={**sim_time, "backend": "sim"}),
-        NodeSpec("sim", "soft_quad_sim", "sim", param_files=[cfg / "sim.yaml"], params=sim_params),
+                 param_files=_node_config("soft_quad_pneumatics", "pneumatics"),
+                 params={**sim_time, "backend": "sim"}),
+        NodeSpec("sim", "soft_quad_sim", "sim", param_files=_node_config("soft_quad_sim", "sim"),
+                 params=sim_params),
         NodeSpec("gait_generator", "soft_quad_gait", "gait_generator",
-                 param_files=[cfg / "gait_generator.yaml"], params={**sim_time, **gait_overrides(args)}),
+                 param_files=_node_config("soft_quad_gait", "gait_generator"),
+                 params={**sim_time, **gait_overrides(args)}),
     ]
-    return specs
 
 
 class SimClockWatcher:
@@ -95,7 +114,7 @@ class SimClockWatcher:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import qos_profile_clock
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
         self.ctx = Context()
@@ -103,7 +122,9 @@ class SimClockWatcher:
         self.node = rclpy.create_node("main_job_clock_watcher", context=self.ctx)
         self.sim_time_s: float | None = None
         self.first_wall: float | None = None
-        self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_clock)
+        # what rclpy's own TimeSource uses for /clock: best effort, depth 1
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.node.create_subscription(Clock, "/clock", self._on_clock, qos)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self._stop = False

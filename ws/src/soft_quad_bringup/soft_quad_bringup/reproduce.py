@@ -88,7 +88,9 @@ def plan(quick: bool):
     for side in ("right", "left"):
         for r in radii:
             lam = r / 100.0 * (1 if side == "left" else -1)
-            jobs.append(("turn", (side, r), replace(best, turn_radius_m=lam)))
+            # Fig. 11: rho_I = 4 cm, rho_O = 6 cm at 40 cm, i.e. eq. (24) with d = 8 cm
+            jobs.append(("turn", (side, r), replace(best, turn_radius_m=lam, stride_radius_m=0.04,
+                                                    heel_offset_m=0.08)))
     trots = TABLE_VIII[:2] if quick else TABLE_VIII
     for name, f, d, _kj in trots:
         jobs.append(("energy", name, replace(best, frequency_hz=f, duty_cycle=d)))

@@ -41,3 +41,24 @@ def install_signal_handlers() -> None:
     """
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
+def spin(node, period_s: float = 0.1) -> None:
+    """``rclpy.spin(node)`` that still notices SIGINT/SIGTERM when nothing wakes it.
+
+    Without rclpy's own signal handlers (see install_signal_handlers) nothing
+    interrupts the executor's wait: under ``use_sim_time`` with ``/clock``
+    stopped no timer is ever due, the wait blocks in C, and a Python signal
+    handler would never run. Waiting in slices of ``period_s`` returns to the
+    interpreter often enough for the handler to raise.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=period_s)
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0)

@@ -24,7 +24,7 @@ from sensor_msgs.msg import FluidPressure
 from soft_quad_msgs.msg import EnergyState, SupplyFlow
 from std_srvs.srv import Trigger
 
-from ._ros_util import declare, install_signal_handlers
+from ._ros_util import declare, install_signal_handlers, spin
 from .devices import P_ATM_PA
 from .energy import CONVENTIONS, EnergyIntegrator, cost_of_transport
 
@@ -134,7 +134,7 @@ def main(args=None):
     code = 0
     try:
         node = EnergyMonitorNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as e:

@@ -38,7 +38,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure
 from soft_quad_msgs.msg import LimbCurves, PmaPressures, RegulatorVoltages, SupplyFlow
 
-from ._ros_util import declare, install_signal_handlers
+from ._ros_util import declare, install_signal_handlers, spin
 from .backends import BackendError, NidaqmxBackend, SimBackend
 from .devices import ITV3050_P_MAX_PA, P_ATM_PA
 from .command import command_from_curves, validate_curves  # noqa: F401 (re-exported)
@@ -282,7 +282,7 @@ def main(args=None):
     code = 0
     try:
         node = PneumaticsNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BackendError, ValueError) as e:
