@@ -196,6 +196,12 @@ def summarize(path, *, namespace: str = '/', time_source: str = 'header',
 
     if motion is not None:
         lam = (gait['commanded'] or {}).get('turn_radius_m')
+        if lam is None:  # gait set by parameters: the recorder's metadata may say
+            try:
+                lam = float(gait['metadata'].get('soft_quad.turn_radius_m', 'nan'))
+                lam = lam if math.isfinite(lam) else None
+            except ValueError:
+                lam = None
         motion['turn_radius_commanded_m'] = lam if lam else None
         motion['angular_speed_per_turn_radius_commanded'] = (
             metrics.angular_speed_per_turn_radius(motion['yaw_rate_radps'], lam) if lam else None)

@@ -89,7 +89,9 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
     sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui)}
     if args.video:
         sim_params["record_path"] = str(out_dir / "gait.gif")
-    meta = f"[profile={args.profile},duration_s={args.duration_s:g}]"
+    gait_meta = {k: v for k, v in gait_overrides(args).items()}
+    meta = "[" + ",".join([f"profile={args.profile}", f"duration_s={args.duration_s:g}"]
+                          + [f"{k}={v}" for k, v in gait_meta.items()]) + "]"
     return [
         NodeSpec("recorder", "soft_quad_analysis", "recorder",
                  param_files=_node_config("soft_quad_analysis", "recorder"),
@@ -149,28 +151,59 @@ class SimClockWatcher:
         rclpy.try_shutdown(context=self.ctx)
 
 
-def _print_report(summary: dict, out_dir: Path, args) -> None:
-    def g(key, default=float("nan")):
-        v = summary.get(key, default)
-        return default if v is None else v
+def _num(d: dict, *path, default=float("nan")) -> float:
+    for k in path:
+        if not isinstance(d, dict) or d.get(k) is None:
+            return default
+        d = d[k]
+    try:
+        return float(d)
+    except (TypeError, ValueError):
+        return default
 
-    speed_cm_s = 100.0 * g("mean_speed_mps")
-    bl_s = g("speed_bl_per_s")
+
+def headline(summary: dict) -> dict:
+    """The figures the main job prints, from the analysis summary of the bag.
+
+    Speed is the net displacement over the run's duration (what the paper
+    measured from video, Table VI); the path-length speed of the analysis
+    also counts the body's sway within each cycle and is given beside it.
+    """
+    net = _num(summary, "motion", "net_speed_mps")
+    return {
+        "speed_cm_s": 100.0 * net,
+        "speed_bl_s": net / PAPER["body_length_m"],
+        "path_speed_cm_s": _num(summary, "motion", "speed_cmps"),
+        "distance_m": _num(summary, "motion", "net_displacement_m"),
+        "yaw_rate_radps": _num(summary, "motion", "yaw_rate_radps"),
+        "angular_speed_per_turn_radius": _num(summary, "motion", "angular_speed_per_turn_radius_commanded"),
+        "energy_j": _num(summary, "energy", "energy_j"),
+        "mean_power_w": _num(summary, "energy", "mean_power_w"),
+        "cost_of_transport": _num(summary, "energy", "cost_of_transport"),
+    }
+
+
+def _print_report(h: dict, out_dir: Path, args) -> None:
     lines = [
         "",
         f"soft_quad main job: {args.profile}, {args.duration_s:g} s of sim time -> {out_dir}",
         "",
-        f"  {'':28s} {'this run':>10s} {'paper PyBullet':>15s} {'paper prototype':>16s}",
-        f"  {'speed [cm/s]':28s} {speed_cm_s:10.1f} {PAPER['speed_pybullet_cm_s']:15.1f} {PAPER['speed_prototype_cm_s']:16.1f}",
-        f"  {'speed [body lengths/s]':28s} {bl_s:10.2f} {PAPER['speed_pybullet_cm_s'] / 32:15.2f} {PAPER['speed_prototype_bl_s']:16.2f}",
-        f"  {'energy [J]':28s} {g('energy_j'):10.1f}",
-        f"  {'mean power [W]':28s} {g('mean_power_w'):10.2f}",
-        f"  {'cost of transport [-]':28s} {g('cost_of_transport'):10.2f} {'':15s} {PAPER['cost_of_transport']:16.2f}",
+        f"  {'':30s} {'this run':>10s} {'paper PyBullet':>15s} {'paper prototype':>16s}",
+        f"  {'speed [cm/s]':30s} {h['speed_cm_s']:10.1f} {PAPER['speed_pybullet_cm_s']:15.1f} "
+        f"{PAPER['speed_prototype_cm_s']:16.1f}",
+        f"  {'speed [body lengths/s]':30s} {h['speed_bl_s']:10.2f} "
+        f"{PAPER['speed_pybullet_cm_s'] / 100 / PAPER['body_length_m']:15.2f} {PAPER['speed_prototype_bl_s']:16.2f}",
+        f"  {'path-length speed [cm/s]':30s} {h['path_speed_cm_s']:10.1f}",
+        f"  {'energy, eq. (26) [J]':30s} {h['energy_j']:10.1f}",
+        f"  {'mean pneumatic power [W]':30s} {h['mean_power_w']:10.1f}",
+        f"  {'cost of transport E/(m g d)':30s} {h['cost_of_transport']:10.1f} {'':15s} "
+        f"{PAPER['cost_of_transport']:16.2f} (mechanical CoT, not comparable)",
     ]
     if args.profile.startswith("turn"):
-        lines.append(f"  {'yaw rate [rad/s]':28s} {g('yaw_rate_radps'):10.3f}")
-        lines.append(f"  {'angular speed / turn radius':28s} {g('angular_speed_per_turn_radius'):10.3f}")
-    lines += ["", f"  bag: {out_dir / 'bag'}   summary: {out_dir / 'summary.json'}", ""]
+        lines.append(f"  {'yaw rate [rad/s]':30s} {h['yaw_rate_radps']:10.3f}")
+        lines.append(f"  {'angular speed / turn radius':30s} {h['angular_speed_per_turn_radius']:10.3f}")
+    lines += ["", f"  bag: {out_dir / 'bag'}   summary: {out_dir / 'summary.json'}   "
+              f"plots: {out_dir / 'plots'}", ""]
     print("\n".join(lines))
 
 
@@ -257,6 +290,8 @@ def main(argv=None) -> int:
     except Exception as e:
         print(f"[main_job] error: could not summarise {bag}: {e}", file=sys.stderr)
         return 1
+    h = headline(s)
+    s["headline"] = h
     s["paper"] = PAPER
     s["run"] = {"profile": args.profile, "duration_s": args.duration_s, "wall_time_s": wall,
                 "real_time": not args.fast, "node_exit_codes": codes}
@@ -265,7 +300,7 @@ def main(argv=None) -> int:
         plots.plot_bag(bag, out_dir / "plots")
     except Exception as e:  # plots are a convenience; the summary stands without them
         print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
-    _print_report(s, out_dir, args)
+    _print_report(h, out_dir, args)
     return 0 if status == "done" else 130
 
 
