@@ -72,8 +72,12 @@ def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float) 
     if kind == "energy":
         from soft_quad_pneumatics.energy import gait_energy
         try:
-            e = gait_energy(Gait(params), duration_s=energy_s)
-            out["energy"] = e
+            gait = Gait(params)
+            periodic = gait_energy(gait, duration_s=energy_s, include_fill=False)
+            with_fill = gait_energy(gait, duration_s=energy_s, include_fill=True)
+            out["energy"] = {"mean_power_w": periodic["mean_power_w"],
+                             "fill_energy_j": with_fill["energy_j"] - periodic["energy_j"],
+                             "window_s": energy_s}
         except GaitError as err:
             out["energy"] = {"error": str(err)}
     out["wall_s"] = time.monotonic() - t0
@@ -101,13 +105,15 @@ def plan(quick: bool):
 
 
 def _energy_3m_kj(row: dict) -> float | None:
-    """Energy for the paper's fixed 3.0 m: mean power x 3.0 m / speed."""
+    """Energy for the paper's fixed 3.0 m [kJ]: inflating the robot from vented,
+    plus the gait's periodic mean power x the time 3.0 m take at the simulated
+    speed. None when the trial failed or the robot does not advance."""
     e = row.get("energy") or {}
     p = e.get("mean_power_w")
     v = row["trial"].get("mean_speed_mps")
     if p is None or v is None or not (v > 1e-3) or row["trial"].get("outcome") != "ok":
         return None
-    return p * FIXED_DISTANCE_M / v / 1000.0
+    return (e.get("fill_energy_j", 0.0) + p * FIXED_DISTANCE_M / v) / 1000.0
 
 
 def _fmt(v, spec=".2f"):

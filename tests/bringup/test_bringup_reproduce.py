@@ -1,0 +1,31 @@
+"""scripts/reproduce.sh --quick runs the paper's experiments through the real
+trial API and supply model and writes the comparison report."""
+import re
+import subprocess
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_reproduce_quick(tmp_path):
+    out = tmp_path / "REPRODUCTION.md"
+    p = subprocess.run(["bash", str(REPO / "scripts" / "reproduce.sh"), "--quick", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    text = out.read_text()
+    for heading in ("Table VI", "Table VII", "Tables VIII-IX", "Table X", "Where and why we differ"):
+        assert heading in text, heading
+    assert "Quick mode" in text
+    # our Table VI row carries a real number and an outcome
+    row = next(line for line in text.splitlines() if line.startswith("| ours (PyBullet"))
+    assert re.search(r"\| -?\d+\.\d \|", row), row
+    # the paper's numbers stand beside ours
+    assert "| 44.4 |" in text and "2.36" in text and "3.46" in text
+    # the progress lines name every run
+    assert p.stdout.count("[reproduce] ") >= 7
+
+
+def test_reproduce_rejects_bad_options(tmp_path):
+    p = subprocess.run(["bash", str(REPO / "scripts" / "reproduce.sh"), "--duration-s", "-3"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "duration" in p.stderr
