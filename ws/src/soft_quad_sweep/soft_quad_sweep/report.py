@@ -184,7 +184,7 @@ def make_report(results, outdir, min_speed_mps: float | None = None, top: int = 
     bl = st["speed_bl_per_s"].astype(float) if "speed_bl_per_s" in st else None
     st["bl_s"] = bl.where(bl.notna(), st["speed"] / BODY_LENGTH_M) if bl is not None else st["speed"] / BODY_LENGTH_M
     fastest = st.sort_values(["speed", "key"], ascending=[False, True]).head(top)
-    pcols = [c for c in PARAM_ORDER if c in df and df[c].notna().any()]
+    pcols = params or [c for c in PARAM_ORDER if c in df and df[c].notna().any()]
     fast_rows = [{**{c: (None if _nan(r[c]) else float(r[c])) for c in pcols},
                   "mean_speed_mps": float(r["speed"]), "speed_bl_per_s": float(r["bl_s"]),
                   "key": r["key"]} for _, r in fastest.iterrows()]
