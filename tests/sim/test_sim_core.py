@@ -53,9 +53,10 @@ def _floating_sim(**kw):
     return sim
 
 
+@pytest.mark.parametrize("mode", ["position", "spring"])
 @pytest.mark.parametrize("theta,phi", [(0.0, 0.9), (0.6, 1.2), (-2.0, 0.5), (math.pi / 2, 1.5)])
-def test_statics_no_load_reaches_eq5(theta, phi):
-    sim = _floating_sim()
+def test_statics_no_load_reaches_eq5(theta, phi, mode):
+    sim = _floating_sim(control_mode=mode)
     try:
         th = np.full(5, theta)
         ph = np.full(5, phi)
@@ -73,12 +74,12 @@ def test_statics_no_load_reaches_eq5(theta, phi):
         sim.close()
 
 
-@pytest.mark.parametrize("moment", [0.2, 0.6, -0.4])
-def test_pure_moment_gives_phi_M_over_Kb(moment):
-    """A tip moment M about Y_j (bending towards +X_j) gives phi = M / K_b (eq. 9)."""
-    sim = _floating_sim()
+def _tip_moment_bend(moment, phi_cmd=0.0, **kw):
+    """Bend phi (eq. 6 from the heel) of FR after 4 s under a tip moment about Y_j (balanced on the base)."""
+    sim = _floating_sim(**kw)
     try:
-        sim.reset(np.zeros(5), np.zeros(5), base_height_m=0.5)
+        ph0 = np.array([phi_cmd] * 4 + [0.0])
+        sim.reset(np.zeros(5), ph0, base_height_m=0.5)
         j = M.FR
         n = sim._n
         p, c = sim._p, sim._cid
@@ -91,19 +92,40 @@ def test_pure_moment_gives_phi_M_over_Kb(moment):
             p.applyExternalTorque(sim.robot, -1, m_w.tolist(), p.WORLD_FRAME, physicsClientId=c)
             sim.step(1)
         heel = sim.heel_positions_local()[j]
-        # eq. (6): recover (theta, phi) from the heel
-        rho = math.hypot(heel[0], heel[1])
-        from scipy.optimize import brentq
-        phi = brentq(lambda f: (1 - math.cos(f)) / f - rho / 0.24, 1e-6, math.pi) if rho > 1e-6 else 0.0
-        expected = abs(moment) / sim.config.bending_stiffness_nm_per_rad
-        assert phi == pytest.approx(expected, rel=0.03)
-        assert math.copysign(1, heel[0]) == math.copysign(1, moment)   # bends towards +X_j for M > 0
+        # bend angle of a constant-curvature module = angle between base and tip Z axes (eq. 4)
+        q = sim.joint_states()[1][j * n:(j + 1) * n]
+        _, R = M.module_chain_fk(q, sim.config.module_length_m)
+        phi = math.acos(max(-1.0, min(1.0, R[2, 2])))
+        return phi, heel
     finally:
         sim.close()
 
 
-def test_stands_and_settles():
-    sim = QuadrupedSim()
+@pytest.mark.parametrize("moment", [0.2, 0.6, -0.4])
+def test_pure_moment_gives_phi_M_over_Kb(moment):
+    """Spring mode: a tip moment M about Y_j (bending towards +X_j) gives phi = M / K_b (eq. 9)."""
+    phi, heel = _tip_moment_bend(moment, control_mode="spring")
+    expected = abs(moment) / SimConfig().bending_stiffness_nm_per_rad
+    assert phi == pytest.approx(expected, rel=0.03)
+    assert math.copysign(1, heel[0]) == math.copysign(1, moment)   # bends towards +X_j for M > 0
+
+
+def test_position_mode_holds_pose_below_eq9_cap_and_yields_above():
+    """Position mode (default): the motors keep the commanded bend under moments below
+    the per-joint cap K_b * phi_max (eq. 9, 3.71 N*m) and give way above it."""
+    cap = SimConfig().motor_torque_limit_nm
+    assert cap == pytest.approx(1.18 * math.pi)
+    phi_hold, _ = _tip_moment_bend(0.6, phi_cmd=0.9)          # spring mode would bend by 0.51 rad more
+    assert phi_hold == pytest.approx(0.9, abs=0.03)
+    phi_near, _ = _tip_moment_bend(0.8 * cap, phi_cmd=0.9)    # still holds close to the cap
+    assert phi_near == pytest.approx(0.9, abs=0.08)
+    phi_yield, _ = _tip_moment_bend(1.3 * cap, phi_cmd=0.9)   # above it the motors give way
+    assert phi_yield > 0.9 + 0.3
+
+
+@pytest.mark.parametrize("mode", ["position", "spring"])
+def test_stands_and_settles(mode):
+    sim = QuadrupedSim(SimConfig(control_mode=mode))
     try:
         sim.step(int(2.0 / sim.time_step_s))
         lin, ang = sim.base_velocity()
@@ -221,16 +243,38 @@ def test_trial_bad_inputs_never_raise():
     assert r.outcome == "invalid"
 
 
-@pytest.mark.parametrize("lam", [-0.4, -0.6])
-def test_right_turn_negative_yaw_rate(lam):
-    params = dataclasses.replace(gaits.PAPER_BEST_TROT, stride_radius_m=0.04, turn_radius_m=lam)
-    try:
-        gaits.Gait(params)
-    except gaits.GaitError as e:
-        pytest.xfail(f"gait library rejects the paper's turn (lambda = {lam} m, rho_I = 4 cm): {e}")
-    r = run_trial(params, duration_s=5.0, stop_on_fall=False)
-    if lam == -0.6 and not r.yaw_rate_radps < 0:
-        pytest.xfail(f"known model issue: right turn at lambda = {lam} m gives yaw rate "
-                     f"{r.yaw_rate_radps:+.3f} rad/s and {r.outcome} ({r.message})")
-    assert r.outcome != "unstable"
-    assert r.yaw_rate_radps < 0, r.to_dict()
+# The paper's Fig. 11 turn: rho_I = 4 cm and rho_O = 6 cm at lambda = 40 cm, which the gait
+# library gives with heel_offset_m = 0.08 (d_O = d_I = 8 cm in eq. 24; see its README).
+@pytest.mark.parametrize("lam", [-0.4, 0.4])
+def test_turn_direction_rep103(lam):
+    """lambda < 0 (right) -> negative yaw rate, lambda > 0 (left) -> positive (REP-103)."""
+    params = dataclasses.replace(gaits.PAPER_BEST_TROT, stride_radius_m=0.04, heel_offset_m=0.08,
+                                 turn_radius_m=lam)
+    g = gaits.Gait(params)
+    outer = [M.FL, M.BL] if lam < 0 else [M.FR, M.BR]
+    assert g.stride_radii_m[outer] == pytest.approx(0.06, abs=2e-3)
+    r = run_trial(params, duration_s=10.0, stop_on_fall=False)
+    assert r.outcome == "ok", r.message
+    # clearly signed: at least 0.01 rad/s (measured: -0.022 right, +0.030 left; the straight
+    # best trot gives +0.007 at the same friction, test_best_trot_goes_straight)
+    assert math.copysign(1, r.yaw_rate_radps) == math.copysign(1, lam), r.to_dict()
+    assert abs(r.yaw_rate_radps) > 0.01, r.to_dict()
+    assert r.angular_speed_per_turn_radius == pytest.approx(abs(r.yaw_rate_radps) / 0.4)
+
+
+@pytest.mark.parametrize("friction", [0.6, 1.0 / 1.08])
+def test_best_trot_goes_straight(friction):
+    """The paper's best trot on the symmetric model goes nearly straight.
+
+    Bounds: the model is mirror-symmetric (test_sim_symmetry.py), but any start breaks the
+    trot's left-right symmetry (one diagonal pair starts first) and nothing restores the
+    heading, so a small yaw rate remains; measured with the position motors (default):
+    +0.007 rad/s / +3 cm (mu = 0.65) and -0.031 rad/s / -30 cm (mu = 1.0) in 10 s. Bounds
+    0.05 rad/s and 0.4 m (a circle of radius v / 0.05 = 1.2 m); the spring actuation fails
+    them by far (+-0.22 rad/s, 0.7-1.1 m: it circles).
+    """
+    r = run_trial(gaits.PAPER_BEST_TROT, duration_s=10.0, config=SimConfig(friction=friction))
+    assert r.outcome == "ok", r.message
+    assert abs(r.yaw_rate_radps) < 0.05, r.to_dict()
+    assert abs(r.lateral_drift_m) < 0.4, r.to_dict()
+    assert r.mean_speed_mps > 0.03

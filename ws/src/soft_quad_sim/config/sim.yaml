@@ -7,5 +7,6 @@ sim:
     time_step_s: 0.004166666666666667
     state_every_n_steps: 4
     actuator_lag_s: 0.0
+    control_mode: ""         # "" = the config file's (default position); position | spring
     record_path: ""
     record_fps: 15.0

@@ -21,6 +21,9 @@ sim:
   solver_iterations: 10
   disc_inertia_scale: 50.0
   coupler_inertia_scale: 50.0
-  control_mode: spring
+  control_mode: position        # position (paper Sec. IV-B, default) | spring
+  position_gain: 1.0
+  velocity_gain: 1.0
+  position_max_torque_nm: 0.0    # 0 -> K_b * phi_max = 3.71 N*m (eq. 9)
   fall_tilt_rad: 1.0471975511965976
   fall_height_m: 0.0

@@ -23,6 +23,14 @@ bandwidth limit of the real limb (Sec. V-B) is reproduced with
 Table II's K_e would imply). Setting ``bending_damping_nms_per_rad = 0``
 selects K_e r^2 (only stable with a much smaller time step).
 
+Actuation (``control_mode``, see engine.py): "position" (default) drives
+every joint with a PyBullet POSITION_CONTROL motor towards the commanded
+joint angle, its torque capped per joint at eq. (9)'s bending torque at the
+bending ceiling, K_b * phi_max = 3.71 N*m (``position_max_torque_nm`` = 0),
+the way the paper's model is actuated (Sec. IV-B); "spring" makes every
+joint an explicit torsion spring k = K_b / w_k (eq. 9 distributed), i.e. a
+limb whose bend under a pure moment M is phi = M / K_b.
+
 Numerical-stability settings (documented choices, see model.py): the
 explicit joint springs k_k = K_b/w_k at dt = 1/240 s are only stable when
 the discs' and couplers' *rotational* inertias are raised
@@ -39,6 +47,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+
+
+CONTROL_MODES = ("position", "spring")
 
 
 @dataclass
@@ -69,7 +80,10 @@ class SimConfig:
     solver_iterations: int = 10
     disc_inertia_scale: float = 50.0                     # multiplies the discs' rotational inertia
     coupler_inertia_scale: float = 50.0                  # multiplies the couplers' rotational inertia
-    control_mode: str = "spring"                         # see model.py
+    control_mode: str = "position"                       # "position" (paper, Sec. IV-B) | "spring"; see engine.py
+    position_gain: float = 1.0                           # position motors: Bullet positionGain (error fraction per step)
+    velocity_gain: float = 1.0                           # position motors: Bullet velocityGain
+    position_max_torque_nm: float = 0.0                  # per-joint motor torque cap; 0 -> K_b * phi_max (eq. 9)
     # --- trial / fall criterion ---
     fall_tilt_rad: float = math.radians(60.0)
     fall_height_m: float = 0.0                           # 0 -> body-module radius (belly on floor)
@@ -78,6 +92,13 @@ class SimConfig:
     @property
     def mu_effective(self) -> float:
         return self.friction * self.friction_boost
+
+    @property
+    def motor_torque_limit_nm(self) -> float:
+        """Per-joint torque cap of the position motors: eq. (9) at the bending ceiling, K_b * phi_max."""
+        if self.position_max_torque_nm > 0:
+            return self.position_max_torque_nm
+        return self.bending_stiffness_nm_per_rad * self.phi_max_rad
 
     @property
     def module_damping_nms_per_rad(self) -> float:
@@ -122,8 +143,14 @@ class SimConfig:
             raise ValueError("SimConfig.body_length_m must exceed module_length_m (room for couplers)")
         if self.body_width_m <= 2 * self.module_length_m:
             raise ValueError("SimConfig.body_width_m must exceed 2 * module_length_m (room for the coupler)")
-        if self.control_mode not in ("spring",):
-            raise ValueError(f"SimConfig.control_mode must be 'spring', got {self.control_mode!r}")
+        if self.control_mode not in CONTROL_MODES:
+            raise ValueError(f"SimConfig.control_mode must be one of {CONTROL_MODES}, got {self.control_mode!r}")
+        if not 0.0 < self.position_gain <= 10.0:
+            raise ValueError("SimConfig.position_gain must be in (0, 10]")
+        if not 0.0 <= self.velocity_gain <= 10.0:
+            raise ValueError("SimConfig.velocity_gain must be in [0, 10]")
+        if not 0.0 <= self.position_max_torque_nm <= 1000.0:
+            raise ValueError("SimConfig.position_max_torque_nm must be in [0, 1000] N*m (0 = K_b * phi_max)")
         if not 0 < self.fall_tilt_rad < math.pi:
             raise ValueError("SimConfig.fall_tilt_rad must be in (0, pi)")
 

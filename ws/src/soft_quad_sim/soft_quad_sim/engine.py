@@ -1,20 +1,43 @@
 """PyBullet engine of the soft quadruped (Sec. IV-B), ROS-free.
 
-Actuation (see :mod:`soft_quad_sim.model` for the joint layout): every
-revolute joint k is an explicit torsion spring-damper around the joint angle
-that the commanded curve (theta, phi) asks for,
+Two actuation modes (``SimConfig.control_mode``; joint layout in
+:mod:`soft_quad_sim.model`):
 
-    tau_k = k_k (q_cmd,k - q_k) - c_k qdot_k,   k_k = K_b / w_k,  c_k = C_b / w_k,
+* ``"position"`` (default, the paper's actuation, Sec. IV-B: "the two
+  revolute joints are actuated via the position control mode ... the bending
+  torque defined in (9) is uniformly distributed across all revolute
+  joints"): every joint has a PyBullet POSITION_CONTROL motor driving it to
+  the commanded joint angle q_cmd,k (eq. 4 spread over the joints), with
+  ``positionGain`` = ``SimConfig.position_gain`` (1.0: the motor constraint
+  asks for the whole position error each step), ``velocityGain`` 1.0 and a
+  per-joint torque cap tau_max = K_b * phi_max (eq. 9 at the bending
+  ceiling, 3.71 N*m; the same for every joint because in a serial chain
+  every joint carries the same internal bending moment). Choice: eq. (9)
+  with the *commanded* phi would make a straight module (the body during
+  straight trotting, phi_B = 0) limp, so the cap uses the ceiling. The motors
+  are solved implicitly by Bullet (stable at any stiffness) and keep the
+  limbs in their commanded shape under the robot's weight up to the cap.
+* ``"spring"``: every joint is an explicit torsion spring-damper around the
+  commanded angle,
 
-which is eq. (9), M = K_b phi, distributed over the joints (the paper's
-"bending torque uniformly distributed across all revolute joints"). Under no
-load the chain reaches the commanded joint angles (heel at eq. 5 within the
-discretisation error); a pure moment M bends the module by phi = M / K_b.
-Torques are applied with one batched ``setJointMotorControlArray`` call per
-step and read back with one ``getJointStates`` call (velocity motors off).
+      tau_k = k_k (q_cmd,k - q_k) - c_k qdot_k,   k_k = K_b / w_k,  c_k = C_b / w_k,
 
-Optional actuator lag: with ``actuator_lag_s`` = T > 0 the applied joint
-targets follow the commanded ones through a first-order lag
+  i.e. eq. (9), M = K_b phi, distributed over the joints: a pure moment M
+  bends the module by phi = M / K_b. Torques are applied with one batched
+  ``setJointMotorControlArray`` call per step, read back with one
+  ``getJointStates`` call (velocity motors off). With the paper's K_b the
+  limbs sag by ~0.6 rad when two of them carry the robot (diagonal trot
+  stance): 0.85 kg * g / 2 at a ~0.18 m lever is 0.75 N*m, 0.64 K_b.
+
+Why "position" is the default (measured, see the package README): with
+"spring" the best trot's body bounces ~9 cm per step and the straight trot
+falls into one of two mirror-image circling motions (yaw rate +-0.22 rad/s;
+which one depends only on the start, the model itself is mirror-symmetric to
+1e-4 rad, tests/sim/test_sim_symmetry.py); with the position motors the same
+gait goes straight (|yaw rate| < 0.02 rad/s) as in the paper.
+
+Optional actuator lag (both modes): with ``actuator_lag_s`` = T > 0 the
+applied joint targets follow the commanded ones through a first-order lag
 (exact discretisation, alpha = 1 - exp(-dt/T)), i.e. the lag acts on the
 Cartesian bend vector phi*(cos theta, sin theta), not on theta itself.
 
@@ -133,9 +156,15 @@ class QuadrupedSim:
         for i in range(-1, p.getNumJoints(self.robot, physicsClientId=c)):
             p.changeDynamics(self.robot, i, lateralFriction=1.0, restitution=cfg.restitution,
                              linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
-        # velocity motors off (torque control)
+        # velocity motors off (torque control); position mode sets them in _send_position_targets
         p.setJointMotorControlArray(self.robot, self._idx, p.VELOCITY_CONTROL,
                                     forces=[0.0] * len(self._idx), physicsClientId=c)
+        self._position_mode = cfg.control_mode == "position"
+        nj = len(self._idx)
+        self._fmax = [float(cfg.motor_torque_limit_nm)] * nj
+        self._kp = [float(cfg.position_gain)] * nj
+        self._kd = [float(cfg.velocity_gain)] * nj
+        self._dirty = True
         w = np.tile(M.joint_weights(n), 5)
         self._k = cfg.bending_stiffness_nm_per_rad / w
         self._c = cfg.module_damping_nms_per_rad / w
@@ -176,6 +205,7 @@ class QuadrupedSim:
         p.resetBasePositionAndOrientation(self.robot, [0, 0, 1.0 - lo + h], [0, 0, 0, 1], physicsClientId=c)
         self._cmd = q.copy()
         self._applied = q.copy()
+        self._dirty = True
         self._theta = th.copy()
         self._phi = ph.copy()
         self.time_s = 0.0
@@ -199,6 +229,7 @@ class QuadrupedSim:
         th, ph = validate_curves(theta, phi, self.config.phi_max_rad)
         self._theta, self._phi = th, ph
         self._cmd = self._targets(th, ph)
+        self._dirty = True
 
     def set_joint_targets(self, q: np.ndarray) -> None:
         """Command joint angles directly (40,), e.g. precomputed with model.curves_to_joint_angles."""
@@ -206,25 +237,75 @@ class QuadrupedSim:
         if q.shape != (len(self._idx),) or not np.all(np.isfinite(q)):
             raise ValueError("joint targets must be 40 finite values")
         self._cmd = q.copy()
+        self._dirty = True
 
     def step(self, n: int = 1) -> None:
         """Advance n time steps (each ``time_step_s``); raises SimError on NaN/explosion."""
+        self._advance(int(n), None)
+
+    def step_joint_targets(self, q_block) -> None:
+        """Advance len(q_block) steps, commanding row i of q_block ((N, 40) joint angles) at step i.
+
+        The fast path of the trial loop (no per-step validation: the rows must be finite,
+        e.g. from model.curves_to_joint_angles of validated curves). Raises SimError on NaN.
+        """
+        q_block = np.asarray(q_block, dtype=float)
+        if q_block.ndim != 2 or q_block.shape[1] != len(self._idx):
+            raise ValueError(f"q_block must be (N, {len(self._idx)})")
+        self._advance(q_block.shape[0], q_block)
+        self._cmd = q_block[-1].copy() if len(q_block) else self._cmd
+
+    def _advance(self, n: int, q_block) -> None:
         p, c, rob, idx = self._p, self._cid, self.robot, self._idx
-        k, cd, a = self._k, self._c, self._lag_alpha
-        for _ in range(int(n)):
-            if a < 1.0:
-                self._applied += a * (self._cmd - self._applied)
-            else:
-                self._applied = self._cmd
-            st = p.getJointStates(rob, idx, physicsClientId=c)
-            q = np.fromiter((s[0] for s in st), float, len(idx))
-            v = np.fromiter((s[1] for s in st), float, len(idx))
-            tau = k * (self._applied - q) - cd * v
-            p.setJointMotorControlArray(rob, idx, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
-            p.stepSimulation(physicsClientId=c)
-            self._steps += 1
+        a = self._lag_alpha
+        step = p.stepSimulation
+        if self._position_mode:
+            send = p.setJointMotorControlArray
+            mode = p.POSITION_CONTROL
+            fmax, kp, kd = self._fmax, self._kp, self._kd
+            for i in range(n):
+                if q_block is not None:
+                    cmd = q_block[i]
+                    dirty = True
+                else:
+                    cmd = self._cmd
+                    dirty = self._dirty
+                if a < 1.0:
+                    self._applied += a * (cmd - self._applied)
+                    dirty = True
+                elif dirty:
+                    self._applied = cmd
+                if dirty:
+                    send(rob, idx, mode, targetPositions=self._applied.tolist(), forces=fmax,
+                         positionGains=kp, velocityGains=kd, physicsClientId=c)
+                    self._dirty = False
+                step(physicsClientId=c)
+            self._steps += n
             self.time_s = self._steps * self.time_step_s
-        if not np.all(np.isfinite(v)):
+            if n:
+                lin, ang = p.getBaseVelocity(rob, physicsClientId=c)
+                if not all(math.isfinite(x) for x in lin + ang):
+                    raise SimError("base velocity became NaN")
+            return
+        k, cd = self._k, self._c
+        get = p.getJointStates
+        send = p.setJointMotorControlArray
+        torque = p.TORQUE_CONTROL
+        v = None
+        for i in range(n):
+            cmd = self._cmd if q_block is None else q_block[i]
+            if a < 1.0:
+                self._applied += a * (cmd - self._applied)
+            else:
+                self._applied = cmd
+            qs, vs, _, _ = zip(*get(rob, idx, physicsClientId=c))
+            v = np.array(vs)
+            tau = k * (self._applied - np.array(qs)) - cd * v
+            send(rob, idx, torque, forces=tau.tolist(), physicsClientId=c)
+            step(physicsClientId=c)
+        self._steps += n
+        self.time_s = self._steps * self.time_step_s
+        if v is not None and not np.all(np.isfinite(v)):
             raise SimError("joint velocities became NaN")
 
     def apply_tip_moment(self, module: int, moment_local) -> None:

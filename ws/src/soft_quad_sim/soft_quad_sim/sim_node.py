@@ -68,6 +68,8 @@ class SimNode(Node):
             description="publish odom/joint_states/foot_contacts every n steps",
             integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
         self.declare_parameter("actuator_lag_s", 0.0, fdesc("first-order actuator lag [s]; 0 = off", 0.0, 10.0))
+        self.declare_parameter("control_mode", "", ParameterDescriptor(
+            description="actuation: position (paper, Sec. IV-B) | spring; '' = the config file's", read_only=True))
         self.declare_parameter("record_path", "", ParameterDescriptor(description="write a video/GIF of the run here ('' = off)", read_only=True))
         self.declare_parameter("record_fps", 15.0, fdesc("video frames per simulated second", 1.0, 60.0))
         self.declare_parameter("record_width", 320, ParameterDescriptor(integer_range=[IntegerRange(from_value=16, to_value=1920, step=1)]))
@@ -78,6 +80,9 @@ class SimNode(Node):
             cfg = SimConfig.from_yaml(cfg_file) if cfg_file else SimConfig()
             cfg.time_step_s = float(gp("time_step_s").value)
             cfg.actuator_lag_s = float(gp("actuator_lag_s").value)
+            mode = str(gp("control_mode").value)
+            if mode:
+                cfg.control_mode = mode
             cfg.validate()
         except Exception as e:
             raise SystemExit(f"sim: bad configuration: {e}")

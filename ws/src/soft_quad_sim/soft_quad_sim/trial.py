@@ -3,7 +3,11 @@
 Protocol (Sec. V-C): the robot starts held in the gait's stance pose
 (``Gait.stance_pose()``), level, its lowest point 5 mm above the floor, and is
 released: it settles onto its limbs for ``settle_s`` (1 s by default) while
-holding that pose. Then the gait runs for ``duration_s`` from gait time 0.
+holding that pose. Then the gait runs for ``duration_s`` from gait time 0,
+its first ``start_blend_s`` (0.5 s) cross-faded from the stance pose (the
+gait's t = 0 sample is not the stance pose: at t = 0 the heels are at the
+chord ends, up to rho sin(pi D) = 3.5 cm from it for the best trot, which
+would be commanded as a jump within one 4 ms step).
 All metrics below refer to the gait phase only (t = 0 .. duration_s after
 settling). Samples are taken every ``sample_steps`` steps, the step count
 closest to 20 ms (5 steps = 20.8 ms at the default 1/240 s).
@@ -55,6 +59,7 @@ from .config import SimConfig
 from . import model as M
 
 SETTLE_S = 1.0
+START_BLEND_S = 0.5
 
 
 @dataclass
@@ -132,9 +137,34 @@ def _is_ik_error(e: BaseException) -> bool:
     return any(w in msg for w in ("unreachable", "reach", "inverse kinematics", "workspace", "too tight"))
 
 
+def blend_from_pose(theta, phi, theta0, phi0, t, blend_s: float):
+    """Cross-fade (N, 5) curves from a pose (theta0, phi0) into the gait over ``blend_s`` seconds.
+
+    The bending vectors kappa = phi (cos theta, sin theta) are mixed with a
+    smoothstep weight s(t / blend_s) (s = 3u^2 - 2u^3), as the gait_generator
+    does when a stand becomes a trot (its blend_time_s, default 0.5 s).
+    Returns new (theta, phi) arrays; blend_s = 0 returns the inputs.
+    """
+    if blend_s <= 0:
+        return theta, phi
+    u = np.clip(np.asarray(t, float) / blend_s, 0.0, 1.0)[:, None]
+    s = u * u * (3.0 - 2.0 * u)
+    kx = (1 - s) * (phi0 * np.cos(theta0)) + s * (phi * np.cos(theta))
+    ky = (1 - s) * (phi0 * np.sin(theta0)) + s * (phi * np.sin(theta))
+    ph = np.hypot(kx, ky)
+    th = np.where(ph > 1e-12, np.arctan2(ky, kx), theta)
+    return th, ph
+
+
 def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
-              stop_on_fall: bool = True, settle_s: float = SETTLE_S) -> TrialResult:
-    """Run ``params`` (soft_quad_gait.gaits.GaitParams) for ``duration_s`` s; never raises for a bad gait."""
+              stop_on_fall: bool = True, settle_s: float = SETTLE_S,
+              start_blend_s: float = START_BLEND_S) -> TrialResult:
+    """Run ``params`` (soft_quad_gait.gaits.GaitParams) for ``duration_s`` s; never raises for a bad gait.
+
+    ``start_blend_s``: the gait's first ``start_blend_s`` seconds are cross-faded
+    from the stance pose (:func:`blend_from_pose`); 0 = jump straight into the
+    gait's t = 0 sample (heels move up to rho sin(pi D) in one step).
+    """
     wall0 = time.perf_counter()
     pd = _params_dict(params)
     res = TrialResult(outcome="invalid", params=pd, duration_s=float(duration_s) if _finite(duration_s) else 0.0)
@@ -149,6 +179,8 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         return done("invalid", f"duration_s must be in (0, 3600] s, got {duration_s!r}")
     if not (_finite(settle_s) and 0 <= float(settle_s) <= 60):
         return done("invalid", f"settle_s must be in [0, 60] s, got {settle_s!r}")
+    if not (_finite(start_blend_s) and 0 <= float(start_blend_s) <= 60):
+        return done("invalid", f"start_blend_s must be in [0, 60] s, got {start_blend_s!r}")
     try:
         cfg = config if config is not None else SimConfig()
         cfg.validate()
@@ -172,6 +204,7 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         t = np.arange(n_gait) * dt
         th, ph, _, _ = gait.sample_array(t)
         th0, ph0 = gait.stance_pose()
+        th, ph = blend_from_pose(np.asarray(th, float), np.asarray(ph, float), th0, ph0, t, float(start_blend_s))
         th = np.clip(np.asarray(th, float), -math.pi, math.pi)
         ph = np.clip(np.asarray(ph, float), 0.0, cfg.phi_max_rad)
         if not (np.all(np.isfinite(th)) and np.all(np.isfinite(ph))):
@@ -216,56 +249,58 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         msg = ""
         yaw_unwrapped = None
         prev_yaw = None
-        for k in range(n_gait + 1):
-            if k % sample_steps == 0 or k == n_gait:
-                pos, orn = sim.base_pose()
-                back = np.array(p.getLinkState(sim.robot, bc, physicsClientId=c)[4])
-                if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(orn)) and np.all(np.isfinite(back))):
-                    outcome, msg = "unstable", f"NaN state at t = {k * dt:.3f} s"
+        k = 0
+        while True:
+            # a sample at every multiple of sample_steps and at the end
+            pos, orn = sim.base_pose()
+            back = np.array(p.getLinkState(sim.robot, bc, physicsClientId=c)[4])
+            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(orn)) and np.all(np.isfinite(back))):
+                outcome, msg = "unstable", f"NaN state at t = {k * dt:.3f} s"
+                break
+            lin, _ = sim.base_velocity()
+            if np.linalg.norm(lin) > 20.0 or pos[2] > 2.0:
+                outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {np.linalg.norm(lin):.1f} m/s, z = {pos[2]:.2f} m)"
+                break
+            centre = 0.5 * (pos + back)
+            yaw, roll, pitch = _yaw_roll_pitch(orn)
+            if prev_yaw is None:
+                yaw_unwrapped = yaw
+            else:
+                yaw_unwrapped += (yaw - prev_yaw + math.pi) % (2 * math.pi) - math.pi
+            prev_yaw = yaw
+            if prev_xy is not None:
+                d = centre[:2] - prev_xy
+                fwd += d[0] * math.cos(yaw) + d[1] * math.sin(yaw)
+            prev_xy = centre[:2].copy()
+            cont, _ = sim.foot_contacts()
+            hxy = heel_xy()
+            if prev_c is not None:
+                both = cont & prev_c
+                slip += float(np.sum(np.linalg.norm(hxy - prev_h, axis=1)[both]))
+            prev_c, prev_h = cont, hxy
+            path.append(centre[:2].copy())
+            contacts.append(cont)
+            yaws.append(yaw_unwrapped)
+            rolls.append(roll)
+            pitches.append(pitch)
+            h = min(pos[2], back[2])
+            heights.append(h)
+            if fell_t is None and (abs(roll) > cfg.fall_tilt_rad or abs(pitch) > cfg.fall_tilt_rad or h < fall_h):
+                fell_t = k * dt
+                if stop_on_fall:
+                    outcome = "fell"
+                    msg = (f"fell at t = {fell_t:.2f} s (roll {math.degrees(roll):.0f} deg, pitch "
+                           f"{math.degrees(pitch):.0f} deg, body height {h * 100:.1f} cm)")
                     break
-                lin, _ = sim.base_velocity()
-                if np.linalg.norm(lin) > 20.0 or pos[2] > 2.0:
-                    outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {np.linalg.norm(lin):.1f} m/s, z = {pos[2]:.2f} m)"
-                    break
-                centre = 0.5 * (pos + back)
-                yaw, roll, pitch = _yaw_roll_pitch(orn)
-                if prev_yaw is None:
-                    yaw_unwrapped = yaw
-                else:
-                    yaw_unwrapped += (yaw - prev_yaw + math.pi) % (2 * math.pi) - math.pi
-                prev_yaw = yaw
-                if prev_xy is not None:
-                    d = centre[:2] - prev_xy
-                    fwd += d[0] * math.cos(yaw) + d[1] * math.sin(yaw)
-                prev_xy = centre[:2].copy()
-                cont, _ = sim.foot_contacts()
-                hxy = heel_xy()
-                if prev_c is not None:
-                    both = cont & prev_c
-                    slip += float(np.sum(np.linalg.norm(hxy - prev_h, axis=1)[both]))
-                prev_c, prev_h = cont, hxy
-                path.append(centre[:2].copy())
-                contacts.append(cont)
-                yaws.append(yaw_unwrapped)
-                rolls.append(roll)
-                pitches.append(pitch)
-                h = min(pos[2], back[2])
-                heights.append(h)
-                if fell_t is None and (abs(roll) > cfg.fall_tilt_rad or abs(pitch) > cfg.fall_tilt_rad or h < fall_h):
-                    fell_t = k * dt
-                    if stop_on_fall:
-                        outcome = "fell"
-                        msg = (f"fell at t = {fell_t:.2f} s (roll {math.degrees(roll):.0f} deg, pitch "
-                               f"{math.degrees(pitch):.0f} deg, body height {h * 100:.1f} cm)")
-                        break
             if k == n_gait:
                 break
-            sim.set_joint_targets(q_cmd[k])
+            m = min(sample_steps, n_gait - k)
             try:
-                sim.step(1)
+                sim.step_joint_targets(q_cmd[k:k + m])
             except SimError as e:
                 outcome, msg = "unstable", str(e)
                 break
+            k += m
         if outcome == "ok" and fell_t is not None:
             outcome = "fell"
             msg = f"fell at t = {fell_t:.2f} s"
