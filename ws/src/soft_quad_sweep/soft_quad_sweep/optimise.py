@@ -250,7 +250,7 @@ def _gait_params(row) -> dict:
         v = row.get(k)
         if v is None:
             continue
-        out[k] = str(v) if typ is str else float(f"{float(v):.6g}")
+        out[k] = str(v) if typ is str else float(v)  # exactly the evaluated gait
     return out
 
 
