@@ -10,7 +10,9 @@ failures, Sec. IV-C) as unsuccessful.
 
 Stable region (Table V form): for each swept parameter, the smallest and
 largest grid value that appears in at least one stable gait, plus per value
-the fraction of its grid points that are stable.  The paper's region is not
+the fraction of its grid points that are stable (all points at that value
+count, also those the gait library rejects as ``invalid``, e.g. when
+D + delta_t f >= 1 leaves no swing phase).  The paper's region is not
 defined more precisely than that; ours can have holes, which the per-value
 fractions show.  Each bound is compared with Table V and every difference is
 listed in ``report.md`` (section "Differences from Table V").
