@@ -1,39 +1,78 @@
 """Real-time factor of the full quadruped trotting on one core, and the best trot's speed.
 
-    python benchmarks/sim_speed.py [--duration 10] [--repeats 3]
+    python benchmarks/sim_speed.py [--duration 10] [--repeats 3] [--modes position spring]
 
-Prints the real-time factor (simulated s / wall s, one process, DIRECT) of
-run_trial(PAPER_BEST_TROT) including the settle phase, the projected time of
-the Table IV grid (6125 gaits x 10 s) on 2 cores, and the best trot's speed
-beside the paper's (Table VI: 44.4 cm/s PyBullet model, 39.8 cm/s prototype).
+For each actuation mode (SimConfig.control_mode) prints the real-time factor
+(simulated s / wall s, one process, DIRECT) of run_trial(PAPER_BEST_TROT)
+including the 1 s settle, the CPU-time-based factor (less sensitive to other
+processes on a shared machine), the cost per physics step split into Bullet's
+stepSimulation and the Python around it, the projected wall time of the
+Table IV grid (6125 gaits x 10 s) on 2 cores, and the best trot's speed,
+drift and yaw rate beside the paper's (Table VI: 44.4 cm/s PyBullet model,
+39.8 cm/s prototype). All modes run in the same process one after the
+other, so their ratio is meaningful even when the machine is loaded; the
+load average is printed.
 """
 import argparse
+import os
 import time
 
 from soft_quad_gait.gaits import PAPER_BEST_TROT
+from soft_quad_sim.config import SimConfig
+from soft_quad_sim.engine import QuadrupedSim
 from soft_quad_sim.trial import run_trial
+
+
+def step_cost_us(cfg, n=1000):
+    sim = QuadrupedSim(cfg)
+    try:
+        sim.step(240)
+        p, c = sim._p, sim._cid
+        t0 = time.perf_counter()
+        sim.step(n)
+        t1 = time.perf_counter()
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=c)
+        t2 = time.perf_counter()
+        return (t1 - t0) / n * 1e6, (t2 - t1) / n * 1e6
+    finally:
+        sim.close()
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--modes", nargs="+", default=["position", "spring"])
+    ap.add_argument("--time-step", type=float, default=1.0 / 240.0)
     a = ap.parse_args()
-    rtfs = []
-    for _ in range(a.repeats):
-        t0 = time.perf_counter()
-        r = run_trial(PAPER_BEST_TROT, duration_s=a.duration, stop_on_fall=False)
-        wall = time.perf_counter() - t0
-        rtfs.append(r.sim_time_s / wall)
-    best = max(rtfs)
-    grid_wall_min = 6125 * (a.duration + 1.0) / best / 2 / 60
-    print(f"real-time factor (one core, {a.duration:g} s trot + 1 s settle): "
-          f"best {best:.1f}x, all {', '.join(f'{x:.1f}' for x in rtfs)}  (goal >= 25x)")
-    print(f"Table IV grid (6125 x {a.duration:g} s) on 2 cores: ~{grid_wall_min:.1f} min")
-    print(f"best trot speed: {r.mean_speed_mps * 100:.1f} cm/s ({r.speed_bl_per_s:.2f} BL/s), outcome {r.outcome}; "
-          f"paper: 44.4 cm/s PyBullet model, 39.8 cm/s prototype (Table VI)")
-    print(f"  lateral drift {r.lateral_drift_m:+.2f} m, yaw rate {r.yaw_rate_radps:+.3f} rad/s, "
-          f"pitch max {r.pitch_max_rad:.2f} rad, slip {r.slip_m:.2f} m")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; dt = {a.time_step:.5f} s")
+    results = {}
+    for mode in a.modes:
+        cfg = SimConfig(control_mode=mode, time_step_s=a.time_step)
+        rtfs, cpu_rtfs = [], []
+        for _ in range(a.repeats):
+            t0, c0 = time.perf_counter(), time.process_time()
+            r = run_trial(PAPER_BEST_TROT, duration_s=a.duration, stop_on_fall=False, config=cfg)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            rtfs.append(r.sim_time_s / wall)
+            cpu_rtfs.append(r.sim_time_s / cpu)
+        step_us, bare_us = step_cost_us(cfg)
+        best = max(rtfs)
+        results[mode] = best
+        grid_wall_min = 6125 * (a.duration + 1.0) / best / 2 / 60
+        print(f"[{mode}] real-time factor (one core, {a.duration:g} s trot + 1 s settle): best {best:.1f}x, "
+              f"all {', '.join(f'{x:.1f}' for x in rtfs)}; CPU-time factor best {max(cpu_rtfs):.1f}x  (goal >= 25x)")
+        print(f"[{mode}]   per step: {step_us:.0f} us in QuadrupedSim.step, of which ~{bare_us:.0f} us "
+              f"stepSimulation alone (same pose, held targets)")
+        print(f"[{mode}]   Table IV grid (6125 x {a.duration:g} s) on 2 cores: ~{grid_wall_min:.1f} min")
+        print(f"[{mode}]   best trot: {r.mean_speed_mps * 100:.1f} cm/s ({r.speed_bl_per_s:.2f} BL/s), "
+              f"outcome {r.outcome}; lateral drift {r.lateral_drift_m:+.2f} m, yaw rate "
+              f"{r.yaw_rate_radps:+.3f} rad/s, pitch max {r.pitch_max_rad:.2f} rad, slip {r.slip_m:.2f} m")
+    print("paper: 44.4 cm/s PyBullet model, 39.8 cm/s prototype (Table VI)")
+    if len(results) > 1:
+        ref = a.modes[0]
+        print("RTF ratios: " + ", ".join(f"{m}/{ref} = {v / results[ref]:.2f}" for m, v in results.items()))
 
 
 if __name__ == "__main__":
