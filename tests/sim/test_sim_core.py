@@ -278,3 +278,32 @@ def test_best_trot_goes_straight(friction):
     assert abs(r.yaw_rate_radps) < 0.05, r.to_dict()
     assert abs(r.lateral_drift_m) < 0.4, r.to_dict()
     assert r.mean_speed_mps > 0.03
+
+
+def test_control_mode_and_motor_settings_validated():
+    assert SimConfig().control_mode == "position"
+    for bad in ({"control_mode": "torque"}, {"position_gain": 0.0}, {"position_gain": float("nan")},
+                {"velocity_gain": -1.0}, {"position_max_torque_nm": -1.0}):
+        with pytest.raises(ValueError):
+            SimConfig.from_dict(bad)
+    assert SimConfig(position_max_torque_nm=2.0).motor_torque_limit_nm == 2.0
+
+
+def test_start_blend_removes_the_first_sample_jump():
+    from soft_quad_sim.trial import blend_from_pose
+    g = gaits.Gait(gaits.PAPER_BEST_TROT)
+    dt = SimConfig().time_step_s
+    t = np.arange(int(1.0 / dt)) * dt
+    th, ph, _, _ = g.sample_array(t)
+    th0, ph0 = g.stance_pose()
+    # without the blend the first command is far from the held stance pose (heels at the chord ends)
+    k0 = ph0 * np.cos(th0), ph0 * np.sin(th0)
+    jump = np.hypot(ph[0] * np.cos(th[0]) - k0[0], ph[0] * np.sin(th[0]) - k0[1]).max()
+    assert jump > 0.1
+    bt, bp = blend_from_pose(th, ph, th0, ph0, t, 0.5)
+    assert np.allclose(bp[0], ph0) and np.allclose(np.where(ph0 > 0, bt[0], 0), np.where(ph0 > 0, th0, 0))
+    assert np.allclose(bt[t >= 0.5], th[t >= 0.5]) and np.allclose(bp[t >= 0.5], ph[t >= 0.5])
+    kx, ky = bp * np.cos(bt), bp * np.sin(bt)
+    assert np.hypot(np.diff(kx, axis=0), np.diff(ky, axis=0)).max() < 0.05     # per 4 ms step
+    r = run_trial(gaits.PAPER_BEST_TROT, duration_s=1.0, start_blend_s=float("nan"))
+    assert r.outcome == "invalid" and "start_blend_s" in r.message
