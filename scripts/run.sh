@@ -9,9 +9,6 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-bash scripts/setup.sh >/tmp/soft_quad-setup.$$.log 2>&1 || { cat /tmp/soft_quad-setup.$$.log >&2; exit 1; }
-grep -E "^\[setup\] (ROS|done|colcon|installing|workspace)" /tmp/soft_quad-setup.$$.log || true
-rm -f /tmp/soft_quad-setup.$$.log
-# shellcheck source=env.sh
-source scripts/env.sh
+# shellcheck source=_quiet_setup.sh
+source "$ROOT/scripts/_quiet_setup.sh"
 exec "$ROOT/ws/install/soft_quad_bringup/lib/soft_quad_bringup/main_job" "$@"
