@@ -204,29 +204,39 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
             L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
     del paper_x
     L += ["", "## Where and why we differ", ""]
-    L += GAPS
+    from soft_quad_gait.gaits import PAPER_BEST_TROT as b
+    stride_speed = 100 * 2 * b.stride_radius_m * math.sin(math.pi * b.duty_cycle) * b.frequency_hz
+    L += [g.format(stride_speed=stride_speed) for g in GAPS]
     text = "\n".join(L) + "\n"
     path.write_text(text)
     return text
 
 
 GAPS = [
-    "- **Speed (Table VI).** The paper tuned stiffness and damping of its PyBullet limb to its prototype "
-    "(Sec. IV-C) and does not publish the tuned joint-level values, the disc masses or the solver "
-    "settings; our model derives them from Table II (see `soft_quad_sim` docs). Speed in a "
-    "position-controlled rigid-disc model depends strongly on friction and on how the stance chord "
-    "meets the ground, so a gap of tens of per cent is expected.",
-    "- **Turning (Table VII).** Its measure is the angular speed divided by the turn radius; the paper's "
-    "unit reads rad/ms, but its values match |yaw rate| / lambda in rad m^-1 s^-1 for a robot moving "
-    "at ~0.4 m/s, which is what we compute. Our turn rate follows the differential strides of eq. (24) "
-    "and the body bend of eq. (25) (phi_B = L/lambda = 34.4 deg at 40 cm; the paper's 37.2 deg is not "
-    "L/lambda, see `soft_quad_gait` docs).",
+    "- **Speed (Table VI).** The paper's 44.4 cm/s at f = 0.8 Hz is 55 cm per gait cycle. The stance "
+    "chord of its best trot (eqs. 13-17 with varphi = pi D) is s = 2 rho sin(pi D) = 7.1 cm: heels "
+    "that do not slip move the body by about one chord per limb cycle, s f = {stride_speed:.1f} cm/s "
+    "(at most 2 s f if the two diagonal pairs' stances never overlap); eight times s f needs long "
+    "flight phases or sliding that the paper does not describe. Our model (8 discs per module, the paper's "
+    "position-control actuation capped by eq. (9), Table II masses, mu = 0.6 x 1.08; see "
+    "`ws/src/soft_quad_sim/README.md`) walks close to that kinematic bound. The paper does not publish "
+    "its tuned joint stiffness/damping, disc inertias, motor gains or solver settings (Sec. IV-C), so "
+    "the gap cannot be traced further from the text; we do not tune the model to hit the number.",
+    "- **Turning (Table VII).** The measure is |yaw rate| / lambda (the paper's unit reads rad/ms; its "
+    "values match rad m^-1 s^-1 for a robot at ~0.4 m/s). The turns use the paper's Fig. 11 strides "
+    "(rho_I = 4 cm, rho_O = 6 cm at 40 cm, i.e. eq. (24) with d = 8 cm) and the body bend of eq. (25) "
+    "(phi_B = L / lambda = 34.4 deg at 40 cm; the paper's 37.2 deg is not L / lambda). They turn the "
+    "right way, but slowly: the yaw rate follows the robot's slow forward speed, and a robot that "
+    "advances at a few cm/s cannot reach the paper's angular speed per radius.",
     "- **Energy (Tables VIII-X).** The paper measured supply pressure and flow on the prototype. Ours is "
-    "the supply model (first-order regulators, PMA volumes from their lengths, filling flow at ANR) "
-    "driven by the commanded curve parameters, times the simulated time for 3.0 m; it omits the "
-    "regulators' own air consumption, leakage and the long supply tubes, so absolute kJ differ; the "
-    "ranking and the saving of eq. (27) are the comparable figures. The sloped and irregular terrain "
-    "rows are not reproduced (flat ground only).",
+    "the supply model (first-order regulators, PMA volumes from their lengths, filling flow at ANR, "
+    "eq. 26 with gauge pressure) driven by the commanded curve parameters: the energy to inflate the "
+    "robot plus the gait's periodic power times the simulated time for 3.0 m. Mean power is of the "
+    "paper's order (its 2.14 kJ over 3 m at 39.8 cm/s is ~285 W), but our robot is several times "
+    "slower, so its energy per 3 m is several times larger, and crawls that barely advance need "
+    "very long; eq. (27) savings follow from those times. The regulators' own consumption, leakage and "
+    "the long supply tubes are not modelled. The sloped and irregular terrain rows are not reproduced "
+    "(flat ground only).",
 ]
 
 
