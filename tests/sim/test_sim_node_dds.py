@@ -60,8 +60,8 @@ def test_clock_odom_and_sim_time_follower(ros_domain, rclpy_context, procs):
         n0 = len(got["clock"])
         assert sqtest.wait_for(lambda: len(got["clock"]) > n0 + 20, timeout=10, spin=spin)
         assert sim.poll() is None
-        # reset service
-        cli = node.create_client(Trigger, "reset")
+        # node-private reset service ~/reset -> /sim/reset
+        cli = node.create_client(Trigger, "/sim/reset")
         assert cli.wait_for_service(timeout_sec=10)
         fut = cli.call_async(Trigger.Request())
         assert sqtest.wait_for(lambda: fut.done(), timeout=10, spin=spin)

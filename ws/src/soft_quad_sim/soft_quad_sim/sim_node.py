@@ -4,8 +4,9 @@ Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 (rosgraph_msgs/Clock) after every physics step, and every
 ``state_every_n_steps`` steps ``odom`` (nav_msgs/Odometry, odom -> base_link,
 REP-105; twist in base_link), ``joint_states`` (sensor_msgs/JointState) and
-``foot_contacts`` (soft_quad_msgs/FootContacts). Service ``reset``
-(std_srvs/Trigger) puts the robot back into its start pose; the clock keeps
+``foot_contacts`` (soft_quad_msgs/FootContacts). Node-private service
+``~/reset`` (std_srvs/Trigger; ``/sim/reset`` for the default node name, like
+energy_monitor's ``energy_monitor/reset``) puts the robot back into its start pose; the clock keeps
 running forward (other nodes on use_sim_time never see time jump back).
 
 The stepping loop runs on a steady (wall) clock timer: the simulator is the
@@ -100,7 +101,7 @@ class SimNode(Node):
         self.pub_js = self.create_publisher(JointState, "joint_states", 10)
         self.pub_fc = self.create_publisher(FootContacts, "foot_contacts", 10)
         self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 10)
-        self.create_service(Trigger, "reset", self._on_reset)
+        self.create_service(Trigger, "~/reset", self._on_reset)
 
         self.writer = None
         self.record_path = gp("record_path").value
