@@ -9,7 +9,12 @@ processes on a shared machine), the cost per physics step split into Bullet's
 stepSimulation and the Python around it, the projected wall time of the
 Table IV grid (6125 gaits x 10 s) on 2 cores, and the best trot's speed,
 drift and yaw rate beside the paper's (Table VI: 44.4 cm/s PyBullet model,
-39.8 cm/s prototype). All modes run in the same process one after the
+39.8 cm/s prototype). It also prints the ceiling that Bullet alone sets
+(time_step_s / stepSimulation cost: the factor with zero Python around the
+step) and the grid time for the ~3850 Table IV points that remain after the
+gait library rejects the invalid / unreachable ones. Faster alternatives
+(stable PD, larger dt, fewer solver iterations) and their fidelity:
+benchmarks/sim_actuation_alternatives.py. All modes run in the same process one after the
 other, so their ratio is meaningful even when the machine is loaded; the
 load average is printed.
 """
@@ -24,17 +29,26 @@ from soft_quad_sim.trial import run_trial
 
 
 def step_cost_us(cfg, n=1000):
+    """(us per QuadrupedSim.step, us of it in stepSimulation), standing with held targets.
+
+    The split comes from cProfile (its own overhead inflates the Python share a little);
+    the total is timed without the profiler.
+    """
+    import cProfile
+    import pstats
     sim = QuadrupedSim(cfg)
     try:
         sim.step(240)
-        p, c = sim._p, sim._cid
         t0 = time.perf_counter()
         sim.step(n)
-        t1 = time.perf_counter()
-        for _ in range(n):
-            p.stepSimulation(physicsClientId=c)
-        t2 = time.perf_counter()
-        return (t1 - t0) / n * 1e6, (t2 - t1) / n * 1e6
+        total = (time.perf_counter() - t0) / n * 1e6
+        prof = cProfile.Profile()
+        prof.enable()
+        sim.step(n)
+        prof.disable()
+        st = pstats.Stats(prof).stats
+        bullet = sum(v[2] for k, v in st.items() if k[2] == "<built-in method pybullet.stepSimulation>")
+        return total, bullet / n * 1e6
     finally:
         sim.close()
 
@@ -61,11 +75,14 @@ def main():
         best = max(rtfs)
         results[mode] = best
         grid_wall_min = 6125 * (a.duration + 1.0) / best / 2 / 60
+        valid_wall_min = 3850 * (a.duration + 1.0) / best / 2 / 60
         print(f"[{mode}] real-time factor (one core, {a.duration:g} s trot + 1 s settle): best {best:.1f}x, "
               f"all {', '.join(f'{x:.1f}' for x in rtfs)}; CPU-time factor best {max(cpu_rtfs):.1f}x  (goal >= 25x)")
         print(f"[{mode}]   per step: {step_us:.0f} us in QuadrupedSim.step, of which ~{bare_us:.0f} us "
-              f"stepSimulation alone (same pose, held targets)")
-        print(f"[{mode}]   Table IV grid (6125 x {a.duration:g} s) on 2 cores: ~{grid_wall_min:.1f} min")
+              f"in stepSimulation (standing, held targets; cProfile split)")
+        print(f"[{mode}]   ceiling set by Bullet alone: {a.time_step * 1e6 / bare_us:.1f}x real time")
+        print(f"[{mode}]   Table IV grid on 2 cores: all 6125 x {a.duration:g} s ~{grid_wall_min:.1f} min; "
+              f"the ~3850 valid points ~{valid_wall_min:.1f} min")
         print(f"[{mode}]   best trot: {r.mean_speed_mps * 100:.1f} cm/s ({r.speed_bl_per_s:.2f} BL/s), "
               f"outcome {r.outcome}; lateral drift {r.lateral_drift_m:+.2f} m, yaw rate "
               f"{r.yaw_rate_radps:+.3f} rad/s, pitch max {r.pitch_max_rad:.2f} rad, slip {r.slip_m:.2f} m")

@@ -1,0 +1,128 @@
+"""Speed vs fidelity of faster alternatives to the default model, measured in one run.
+
+    python benchmarks/sim_actuation_alternatives.py [--repeats 2] [--study actuation|dt|all]
+
+``--study actuation`` (third pass on issue 4): for each variant, the CPU-time
+real-time factor (best of ``--repeats``) of run_trial(PAPER_BEST_TROT, 10 s
++ 1 s settle) as a ratio to the default model measured in the same run, and
+the fidelity metrics the tests check: the straight trot (speed, lateral
+drift, yaw rate; mu = 0.65 and mu = 1.0) and the Fig. 11 turns at lambda =
+-+0.4 m (the yaw rate must have the sign of lambda). Variants:
+
+* ``default``: control_mode="position" (POSITION_CONTROL constraint motors), dt = 1/240 s;
+* ``stable_pd kp=1e4``: PyBullet STABLE_PD_CONTROL (implicit PD, computed when the
+  command is sent) on all 40 joints, kp = 1e4 N*m/rad, kd = kp * dt (the discrete
+  equivalent of the deadbeat motor), torque cap K_b * phi_max, targets every step.
+  Implemented here in the benchmark (a subclass), not in the package;
+* the same at dt = 1/200 s;
+* ``iterations=3``: the default with 3 solver iterations instead of 10;
+* ``dt=1/120``: the default at dt = 1/120 s;
+* ``spring``: control_mode="spring".
+
+``--study dt``: the default model at dt = 1/960 (reference), 1/480, 1/240, 1/200,
+1/160, 1/144, 1/120 and 1/100 s: straight speed / drift / yaw, duty factors,
+pitch, min. height, turn yaw rates.
+"""
+import argparse
+import dataclasses
+import json
+import os
+import time
+
+import numpy as np
+
+from soft_quad_gait import gaits
+from soft_quad_sim import engine, trial
+from soft_quad_sim.config import SimConfig
+
+
+class StablePDSim(engine.QuadrupedSim):
+    """QuadrupedSim whose position servo is PyBullet's STABLE_PD_CONTROL (benchmark only)."""
+
+    KP = 1.0e4
+
+    def _advance(self, n, q_block):
+        p, c, rob, idx = self._p, self._cid, self.robot, self._idx
+        kp = [self.KP] * len(idx)
+        kd = [self.KP * self.time_step_s] * len(idx)
+        f = [[x] for x in self._fmax]
+        rows = (np.broadcast_to(self._cmd, (n, len(idx))) if q_block is None else np.asarray(q_block))[:, :, None].tolist()
+        send, mode, step = p.setJointMotorControlMultiDofArray, p.STABLE_PD_CONTROL, p.stepSimulation
+        for tp in rows:
+            send(rob, idx, mode, targetPositions=tp, positionGains=kp, velocityGains=kd, forces=f, physicsClientId=c)
+            step(physicsClientId=c)
+        self._steps += n
+        self.time_s = self._steps * self.time_step_s
+        lin, ang = p.getBaseVelocity(rob, physicsClientId=c)
+        if not all(np.isfinite(lin + ang)):
+            raise engine.SimError("base velocity became NaN")
+
+
+def _turn(lam):
+    return dataclasses.replace(gaits.PAPER_BEST_TROT, stride_radius_m=0.04, heel_offset_m=0.08, turn_radius_m=lam)
+
+
+def run(cfg_kw, spd=False, repeats=1, turns=True):
+    orig = engine.QuadrupedSim
+    if spd:
+        engine.QuadrupedSim = StablePDSim
+    try:
+        out = {}
+        best = 0.0
+        for _ in range(repeats):
+            t0 = time.process_time()
+            r = trial.run_trial(gaits.PAPER_BEST_TROT, 10.0, SimConfig(**cfg_kw), stop_on_fall=False)
+            best = max(best, r.sim_time_s / (time.process_time() - t0))
+        out["cpu_rtf"] = best
+        out["straight"] = r
+        out["straight_mu1"] = trial.run_trial(gaits.PAPER_BEST_TROT, 10.0, SimConfig(**{**cfg_kw, "friction": 1 / 1.08}),
+                                              stop_on_fall=False)
+        if turns:
+            out["right"] = trial.run_trial(_turn(-0.4), 10.0, SimConfig(**cfg_kw), stop_on_fall=False)
+            out["left"] = trial.run_trial(_turn(0.4), 10.0, SimConfig(**cfg_kw), stop_on_fall=False)
+        return out
+    finally:
+        engine.QuadrupedSim = orig
+
+
+def fmt(r):
+    return (f"{r.outcome:>8} v {r.mean_speed_mps * 100:5.2f} cm/s drift {r.lateral_drift_m:+6.3f} m "
+            f"yaw {r.yaw_rate_radps:+7.4f} rad/s pitch {r.pitch_max_rad:4.2f} hmin {r.min_body_height_m * 100:4.1f} cm "
+            f"duty {[round(x, 2) for x in r.duty_factor_measured]}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--study", choices=["actuation", "dt", "all"], default="actuation")
+    a = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    if a.study in ("actuation", "all"):
+        variants = [("default (position motors, 1/240 s)", {}, False),
+                    ("stable_pd kp=1e4, 1/240 s", {}, True),
+                    ("stable_pd kp=1e4, 1/200 s", {"time_step_s": 1 / 200}, True),
+                    ("position motors, 3 solver iterations", {"solver_iterations": 3}, False),
+                    ("position motors, 1/120 s", {"time_step_s": 1 / 120}, False),
+                    ("spring", {"control_mode": "spring"}, False)]
+        ref = None
+        for name, kw, spd in variants:
+            o = run(kw, spd, a.repeats)
+            ref = ref or o["cpu_rtf"]
+            print(f"== {name}: CPU-time RTF {o['cpu_rtf']:.1f}x (ratio to default {o['cpu_rtf'] / ref:.2f})")
+            print(f"   straight mu=0.65 {fmt(o['straight'])}")
+            print(f"   straight mu=1.00 {fmt(o['straight_mu1'])}")
+            ok = o["right"].yaw_rate_radps < 0 < o["left"].yaw_rate_radps
+            print(f"   turn lambda=-0.4 yaw {o['right'].yaw_rate_radps:+.4f}, lambda=+0.4 yaw "
+                  f"{o['left'].yaw_rate_radps:+.4f} rad/s  -> {'right way' if ok else 'WRONG WAY'}", flush=True)
+    if a.study in ("dt", "all"):
+        for hz in (960, 480, 240, 200, 160, 144, 120, 100):
+            o = run({"time_step_s": 1.0 / hz}, False, 1)
+            print(f"== dt = 1/{hz} s: CPU-time RTF {o['cpu_rtf']:.1f}x")
+            print(f"   straight mu=0.65 {fmt(o['straight'])}")
+            print(f"   straight mu=1.00 {fmt(o['straight_mu1'])}")
+            print(f"   turn yaw rates: lambda=-0.4 {o['right'].yaw_rate_radps:+.4f}, lambda=+0.4 "
+                  f"{o['left'].yaw_rate_radps:+.4f} rad/s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
