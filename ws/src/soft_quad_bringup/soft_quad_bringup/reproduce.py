@@ -192,6 +192,9 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
         v = row["trial"].get("mean_speed_mps")
         L.append(f"| crawl | {f} | — | {OMEGA_LABEL[w]} | {_fmt(None if v is None else 100 * v, '.1f')} | "
                  f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
+    L += ["", "— in *ours [kJ]*: the simulated robot does not advance with that gait (mean forward speed "
+          "<= 1 mm/s, or negative), so it never covers 3.0 m. Mean power is the gait's periodic power "
+          "from the supply model; the energy adds the inflation of the robot from vented.", ""]
     L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
           "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
     from soft_quad_pneumatics.energy import energy_saving_percent
