@@ -9,6 +9,9 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- launch/soft_quad_sim.launch.py, for full ROS installs (ros2 launch) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>soft_quad_msgs</exec_depend>
   <exec_depend>soft_quad_gait</exec_depend>
