@@ -47,7 +47,7 @@ def _read_with_mcap(bag: Path):
 def test_run_sh_trot_end_to_end(ros_domain, tmp_path):
     out = tmp_path / "run"
     t0 = time.monotonic()
-    p = subprocess.run(["bash", str(RUN), "--duration-s", "4", "--out", str(out)],
+    p = subprocess.run(["bash", str(RUN), "--duration-s", "6", "--out", str(out)],
                        capture_output=True, text=True, timeout=240, env=dict(os.environ))
     wall = time.monotonic() - t0
     log = (out / "graph.log").read_text() if (out / "graph.log").exists() else ""
@@ -62,16 +62,16 @@ def test_run_sh_trot_end_to_end(ros_domain, tmp_path):
     counts, xs = _read_with_rosbags(bag)
     assert EXPECTED_TOPICS <= set(counts), sorted(EXPECTED_TOPICS - set(counts))
     assert _read_with_mcap(bag) == counts
-    # 4 s of sim time: limb_curves (reliable) at 100 Hz
+    # 6 s of sim time: limb_curves (reliable) at 100 Hz
     assert counts["/clock"] > 100  # best effort (as rclpy subscribes it): may drop under load
-    assert counts["/limb_curves"] >= 0.9 * 4 * 100
+    assert counts["/limb_curves"] >= 0.9 * 6 * 100
     assert xs[-1] - xs[0] > 0.01, f"the robot did not move forward: x {xs[0]:.3f} -> {xs[-1]:.3f} m"
     assert s["headline"]["speed_cm_s"] > 0
     assert s["energy"]["energy_j"] > 0
     assert sorted(q.name for q in (out / "plots").glob("*.png")), "no plots"
     gif = out / "gait.gif"
     assert gif.exists() and gif.stat().st_size > 10_000
-    print(f"run.sh 4 s sim in {wall:.1f} s wall; speed {s['headline']['speed_cm_s']:.1f} cm/s")
+    print(f"run.sh 6 s sim in {wall:.1f} s wall; speed {s['headline']['speed_cm_s']:.1f} cm/s")
 
 
 def test_run_sh_forwards_sigint(ros_domain, tmp_path):

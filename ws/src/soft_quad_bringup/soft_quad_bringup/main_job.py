@@ -86,7 +86,10 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
     holds the energy monitor's final state.
     """
     sim_time = {"use_sim_time": True}
-    sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui)}
+    # the sim holds t = 0 until the recorder and the energy monitor subscribe
+    # odom, so the bag and the energy integral hold the whole run
+    sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui),
+                  "wait_for_subscribers": 2}
     if args.video:
         sim_params["record_path"] = str(out_dir / "gait.gif")
     gait_meta = {k: v for k, v in gait_overrides(args).items()}

@@ -8,5 +8,7 @@ sim:
     state_every_n_steps: 4
     actuator_lag_s: 0.0
     control_mode: ""         # "" = the config file's (default position); position | spring
+    wait_for_subscribers: 0  # hold at t = 0 until odom has this many subscribers (scripts/run.sh: 2)
+    wait_timeout_s: 30.0
     record_path: ""
     record_fps: 15.0

@@ -71,6 +71,12 @@ class SimNode(Node):
         self.declare_parameter("actuator_lag_s", 0.0, fdesc("first-order actuator lag [s]; 0 = off", 0.0, 10.0))
         self.declare_parameter("control_mode", "", ParameterDescriptor(
             description="actuation: position (paper, Sec. IV-B) | spring; '' = the config file's", read_only=True))
+        self.declare_parameter("wait_for_subscribers", 0, ParameterDescriptor(
+            description="hold the simulation at t = 0 until odom has this many subscribers "
+                        "(e.g. a recorder and the energy monitor), so nothing misses the start; 0 = start at once",
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+        self.declare_parameter("wait_timeout_s", 30.0, fdesc(
+            "start anyway (with a warning) after waiting this long for subscribers [s]", 0.0, 3600.0))
         self.declare_parameter("record_path", "", ParameterDescriptor(description="write a video/GIF of the run here ('' = off)", read_only=True))
         self.declare_parameter("record_fps", 15.0, fdesc("video frames per simulated second", 1.0, 60.0))
         self.declare_parameter("record_width", 320, ParameterDescriptor(integer_range=[IntegerRange(from_value=16, to_value=1920, step=1)]))
@@ -112,6 +118,10 @@ class SimNode(Node):
 
         self.wall0 = time.monotonic()
         self.sim0 = 0.0
+        self.wait_for = int(gp("wait_for_subscribers").value)
+        self.wait_until = self.wall0 + float(gp("wait_timeout_s").value)
+        if self.wait_for > 0:
+            self.get_logger().info(f"holding at t = 0 until odom has {self.wait_for} subscriber(s)")
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(0.002, self._tick, clock=self._steady)
         self.get_logger().info(
@@ -158,9 +168,27 @@ class SimNode(Node):
         return response
 
     # -- stepping ------------------------------------------------------------
+    def _waiting(self, now: float) -> bool:
+        """True while the start is held for subscribers (parameter wait_for_subscribers)."""
+        if self.wait_for <= 0:
+            return False
+        have = self.pub_odom.get_subscription_count()
+        if have >= self.wait_for or now > self.wait_until:
+            if have < self.wait_for:
+                self.get_logger().warn(f"starting with {have} of {self.wait_for} odom subscribers "
+                                       f"(wait_timeout_s passed)")
+            else:
+                self.get_logger().info(f"{have} odom subscriber(s): starting")
+            self.wait_for = 0
+            self.wall0, self.sim0 = now, self.sim_time  # real-time pacing starts now
+            return False
+        return True
+
     def _tick(self):
         dt = self.sim.time_step_s
         t_start = time.monotonic()
+        if self._waiting(t_start):
+            return
         if self.rtf > 0:
             target = self.sim0 + (t_start - self.wall0) * self.rtf
             n = int((target - self.sim_time) / dt)
