@@ -92,9 +92,9 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
                   "wait_for_subscribers": 2}
     if args.video:
         sim_params["record_path"] = str(out_dir / "gait.gif")
-    gait_meta = {k: v for k, v in gait_overrides(args).items()}
+    gait = gait_overrides(args)
     meta = "[" + ",".join([f"profile={args.profile}", f"duration_s={args.duration_s:g}"]
-                          + [f"{k}={v}" for k, v in gait_meta.items()]) + "]"
+                          + [f"{k}={v}" for k, v in gait.items()]) + "]"
     return [
         NodeSpec("recorder", "soft_quad_analysis", "recorder",
                  param_files=_node_config("soft_quad_analysis", "recorder"),
@@ -108,7 +108,7 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
                  params=sim_params),
         NodeSpec("gait_generator", "soft_quad_gait", "gait_generator",
                  param_files=_node_config("soft_quad_gait", "gait_generator"),
-                 params={**sim_time, **gait_overrides(args)}),
+                 params={**sim_time, **gait}),
     ]
 
 

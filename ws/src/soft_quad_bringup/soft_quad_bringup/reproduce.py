@@ -198,14 +198,12 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
     L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
           "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
     from soft_quad_pneumatics.energy import energy_saving_percent
-    paper_x = {"Trotting_1 [O]": 2.14}
+    paper_kj = {n: k for n, _f, _d, k in TABLE_VIII}
     for name, ke in trot_e.items():
         for (f, w), ce in crawl_e.items():
             ours = None if (ke is None or ce is None) else energy_saving_percent(ce * 1000, ke * 1000)
-            kj_paper = dict((n, k) for n, _f, _d, k in TABLE_VIII)[name]
-            paper = 100.0 * (TABLE_IX[(f, w)] - kj_paper) / TABLE_IX[(f, w)]
+            paper = energy_saving_percent(TABLE_IX[(f, w)], paper_kj[name])
             L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
-    del paper_x
     L += ["", "## Where and why we differ", ""]
     from soft_quad_gait.gaits import PAPER_BEST_TROT as b
     stride_speed = 100 * 2 * b.stride_radius_m * math.sin(math.pi * b.duty_cycle) * b.frequency_hz
