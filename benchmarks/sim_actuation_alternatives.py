@@ -22,6 +22,19 @@ drift, yaw rate; mu = 0.65 and mu = 1.0) and the Fig. 11 turns at lambda =
 ``--study dt``: the default model at dt = 1/960 (reference), 1/480, 1/240, 1/200,
 1/160, 1/144, 1/120 and 1/100 s: straight speed / drift / yaw, duty factors,
 pitch, min. height, turn yaw rates.
+
+``--study inertia`` (fourth pass): both actuation modes with the numerical
+rotational-inertia scale of the discs and couplers (``disc_inertia_scale`` =
+``coupler_inertia_scale``, masses unchanged) at 25, 50 (default), 100 and 200.
+A trustworthy model must not change its answers with this numerical knob.
+
+``--study compliance`` (fourth pass): Table II's K_b as a true joint
+compliance (k_k = K_b / w_k, eq. 9 distributed, so phi = M / K_b under a pure
+moment) integrated *implicitly* with PyBullet's STABLE_PD_CONTROL, so that it
+is stable with the true inertias (scale 1) at dt = 1/240 s: what a limb as
+compliant as Table II says does in the best trot and the turns, without the
+inertia scaling that the explicit ``spring`` mode needs. Module damping
+C_b = 0.05 and 0.292 N*m*s/rad (Table II's K_e r^2).
 """
 import argparse
 import dataclasses
@@ -58,14 +71,40 @@ class StablePDSim(engine.QuadrupedSim):
             raise engine.SimError("base velocity became NaN")
 
 
+class CompliantSPDSim(engine.QuadrupedSim):
+    """Joint springs k_k = K_b / w_k, dampers C_b / w_k, integrated by STABLE_PD_CONTROL (benchmark only)."""
+
+    C_B = 0.05
+
+    def _advance(self, n, q_block):
+        from soft_quad_sim import model as M
+        p, c, rob, idx = self._p, self._cid, self.robot, self._idx
+        w = np.tile(M.joint_weights(self._n), 5)
+        kp = (self.config.bending_stiffness_nm_per_rad / w).tolist()
+        kd = (self.C_B / w).tolist()
+        f = [[1.0e3]] * len(idx)
+        rows = (np.broadcast_to(self._cmd, (n, len(idx))) if q_block is None else np.asarray(q_block))[:, :, None].tolist()
+        send, mode, step = p.setJointMotorControlMultiDofArray, p.STABLE_PD_CONTROL, p.stepSimulation
+        for tp in rows:
+            send(rob, idx, mode, targetPositions=tp, positionGains=kp, velocityGains=kd, forces=f, physicsClientId=c)
+            step(physicsClientId=c)
+        self._steps += n
+        self.time_s = self._steps * self.time_step_s
+        lin, ang = p.getBaseVelocity(rob, physicsClientId=c)
+        if not all(np.isfinite(lin + ang)):
+            raise engine.SimError("base velocity became NaN")
+
+
 def _turn(lam):
     return dataclasses.replace(gaits.PAPER_BEST_TROT, stride_radius_m=0.04, heel_offset_m=0.08, turn_radius_m=lam)
 
 
 def run(cfg_kw, spd=False, repeats=1, turns=True):
     orig = engine.QuadrupedSim
-    if spd:
+    if spd is True:
         engine.QuadrupedSim = StablePDSim
+    elif spd:
+        engine.QuadrupedSim = spd
     try:
         out = {}
         best = 0.0
@@ -94,7 +133,7 @@ def fmt(r):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--study", choices=["actuation", "dt", "all"], default="actuation")
+    ap.add_argument("--study", choices=["actuation", "dt", "inertia", "compliance", "all"], default="actuation")
     a = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     if a.study in ("actuation", "all"):
@@ -122,6 +161,25 @@ def main():
             print(f"   straight mu=1.00 {fmt(o['straight_mu1'])}")
             print(f"   turn yaw rates: lambda=-0.4 {o['right'].yaw_rate_radps:+.4f}, lambda=+0.4 "
                   f"{o['left'].yaw_rate_radps:+.4f} rad/s", flush=True)
+    if a.study in ("inertia", "all"):
+        for mode in ("position", "spring"):
+            for scale in (25.0, 50.0, 100.0, 200.0):
+                o = run({"control_mode": mode, "disc_inertia_scale": scale, "coupler_inertia_scale": scale}, False, 1)
+                report(f"{mode}, inertia scale {scale:g}", o)
+    if a.study in ("compliance", "all"):
+        for c_b in (0.05, 0.292):
+            CompliantSPDSim.C_B = c_b
+            o = run({"disc_inertia_scale": 1.0, "coupler_inertia_scale": 1.0}, CompliantSPDSim, 1)
+            report(f"Table II K_b as implicit joint springs, true inertias, C_b = {c_b} N*m*s/rad", o)
+
+
+def report(name, o):
+    print(f"== {name}: CPU-time RTF {o['cpu_rtf']:.1f}x")
+    print(f"   straight mu=0.65 {fmt(o['straight'])}")
+    print(f"   straight mu=1.00 {fmt(o['straight_mu1'])}")
+    ok = o["right"].yaw_rate_radps < 0 < o["left"].yaw_rate_radps
+    print(f"   turn lambda=-0.4 {fmt(o['right'])}")
+    print(f"   turn lambda=+0.4 {fmt(o['left'])}  -> {'right way' if ok else 'WRONG WAY'}", flush=True)
 
 
 if __name__ == "__main__":

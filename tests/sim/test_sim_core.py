@@ -262,6 +262,25 @@ def test_turn_direction_rep103(lam):
     assert r.angular_speed_per_turn_radius == pytest.approx(abs(r.yaw_rate_radps) / 0.4)
 
 
+# The default model raises the discs' and couplers' rotational inertia 50x (a numerical choice,
+# config.py). Fourth pass on issue 4 (benchmarks/sim_actuation_alternatives.py --study inertia,
+# and the sim README): the turn *direction* of the position model must not hang on that knob.
+# Measured at 1/240 s: scale 10 -0.037 / +0.043, 25 -0.038 / +0.050, 50 -0.022 / +0.030 rad/s;
+# the true inertias (scale 1) at 1/480 s, where they are converged in dt: -0.033 / +0.034.
+# Above 50 the sign is lost (100: +0.046 / -0.024, 200: +0.15 / -0.15), which is why the
+# default stops at 50 and why this is a regression test.
+@pytest.mark.parametrize("scale,dt", [(10.0, 1 / 240), (25.0, 1 / 240), (1.0, 1 / 480)])
+@pytest.mark.parametrize("lam", [-0.4, 0.4])
+def test_turn_direction_independent_of_numerical_inertia(lam, scale, dt):
+    params = dataclasses.replace(gaits.PAPER_BEST_TROT, stride_radius_m=0.04, heel_offset_m=0.08,
+                                 turn_radius_m=lam)
+    cfg = SimConfig(disc_inertia_scale=scale, coupler_inertia_scale=scale, time_step_s=dt)
+    r = run_trial(params, duration_s=10.0, config=cfg, stop_on_fall=False)
+    assert r.outcome == "ok", r.message
+    assert math.copysign(1, r.yaw_rate_radps) == math.copysign(1, lam), r.to_dict()
+    assert abs(r.yaw_rate_radps) > 0.01, r.to_dict()
+
+
 @pytest.mark.parametrize("friction", [0.6, 1.0 / 1.08])
 def test_best_trot_goes_straight(friction):
     """The paper's best trot on the symmetric model goes nearly straight.

@@ -37,7 +37,12 @@ the discs' and couplers' *rotational* inertias are raised
 (``disc_inertia_scale``, ``coupler_inertia_scale``; their masses, centres of
 mass and so the robot's weight distribution are unchanged). With the
 defaults (50x) this adds about 1.3e-3 kg*m^2 to each limb's swing inertia
-about its base (2.9e-3 kg*m^2 from the disc masses alone).
+about its base (2.9e-3 kg*m^2 from the disc masses alone). The scale is a
+numerical knob the answers must not hang on; measured (sim README, fourth
+pass): the position model keeps its turn directions for scales 10-50 at
+1/240 s and with the true inertias (1) at 1/480 s, loses them above 50 and
+with the true inertias at 1/240 s / 10 iterations (unconverged); the spring
+model is unstable at 25 and turns the wrong way at 100.
 """
 from __future__ import annotations
 
