@@ -54,11 +54,14 @@ class StablePDSim(engine.QuadrupedSim):
 
     KP = 1.0e4
 
+    def _gains(self):
+        """(kp, kd, force caps) per joint: the stiff servo, kd = kp dt, cap K_b phi_max."""
+        nj = len(self._idx)
+        return [self.KP] * nj, [self.KP * self.time_step_s] * nj, [[x] for x in self._fmax]
+
     def _advance(self, n, q_block):
         p, c, rob, idx = self._p, self._cid, self.robot, self._idx
-        kp = [self.KP] * len(idx)
-        kd = [self.KP * self.time_step_s] * len(idx)
-        f = [[x] for x in self._fmax]
+        kp, kd, f = self._gains()
         rows = (np.broadcast_to(self._cmd, (n, len(idx))) if q_block is None else np.asarray(q_block))[:, :, None].tolist()
         send, mode, step = p.setJointMotorControlMultiDofArray, p.STABLE_PD_CONTROL, p.stepSimulation
         for tp in rows:
@@ -71,28 +74,16 @@ class StablePDSim(engine.QuadrupedSim):
             raise engine.SimError("base velocity became NaN")
 
 
-class CompliantSPDSim(engine.QuadrupedSim):
-    """Joint springs k_k = K_b / w_k, dampers C_b / w_k, integrated by STABLE_PD_CONTROL (benchmark only)."""
+class CompliantSPDSim(StablePDSim):
+    """Joint springs k_k = K_b / w_k, dampers C_b / w_k (eq. 9 distributed), integrated by STABLE_PD_CONTROL."""
 
     C_B = 0.05
 
-    def _advance(self, n, q_block):
+    def _gains(self):
         from soft_quad_sim import model as M
-        p, c, rob, idx = self._p, self._cid, self.robot, self._idx
         w = np.tile(M.joint_weights(self._n), 5)
-        kp = (self.config.bending_stiffness_nm_per_rad / w).tolist()
-        kd = (self.C_B / w).tolist()
-        f = [[1.0e3]] * len(idx)
-        rows = (np.broadcast_to(self._cmd, (n, len(idx))) if q_block is None else np.asarray(q_block))[:, :, None].tolist()
-        send, mode, step = p.setJointMotorControlMultiDofArray, p.STABLE_PD_CONTROL, p.stepSimulation
-        for tp in rows:
-            send(rob, idx, mode, targetPositions=tp, positionGains=kp, velocityGains=kd, forces=f, physicsClientId=c)
-            step(physicsClientId=c)
-        self._steps += n
-        self.time_s = self._steps * self.time_step_s
-        lin, ang = p.getBaseVelocity(rob, physicsClientId=c)
-        if not all(np.isfinite(lin + ang)):
-            raise engine.SimError("base velocity became NaN")
+        return ((self.config.bending_stiffness_nm_per_rad / w).tolist(), (self.C_B / w).tolist(),
+                [[1.0e3]] * len(self._idx))
 
 
 def _turn(lam):
@@ -147,12 +138,7 @@ def main():
         for name, kw, spd in variants:
             o = run(kw, spd, a.repeats)
             ref = ref or o["cpu_rtf"]
-            print(f"== {name}: CPU-time RTF {o['cpu_rtf']:.1f}x (ratio to default {o['cpu_rtf'] / ref:.2f})")
-            print(f"   straight mu=0.65 {fmt(o['straight'])}")
-            print(f"   straight mu=1.00 {fmt(o['straight_mu1'])}")
-            ok = o["right"].yaw_rate_radps < 0 < o["left"].yaw_rate_radps
-            print(f"   turn lambda=-0.4 yaw {o['right'].yaw_rate_radps:+.4f}, lambda=+0.4 yaw "
-                  f"{o['left'].yaw_rate_radps:+.4f} rad/s  -> {'right way' if ok else 'WRONG WAY'}", flush=True)
+            report(f"{name} (ratio to default {o['cpu_rtf'] / ref:.2f})", o)
     if a.study in ("dt", "all"):
         for hz in (960, 480, 240, 200, 160, 144, 120, 100):
             o = run({"time_step_s": 1.0 / hz}, False, 1)
