@@ -70,8 +70,8 @@ def test_optimise_speed_reproducible_and_yaml(tmp_path):
     assert pa == pb                                          # same seed -> same trials
     assert [t.value for t in a["study"].trials] == [t.value for t in b["study"].trials]
     assert (tmp_path / "wd" / "trials.csv").exists()
-    if a["best"] is None:
-        pytest.skip("no stable trot among 6 one-second trials: nothing to write")
+    # the trials are deterministic (same seed, same metrics), so a missing best trot is a regression
+    assert a["best"] is not None, [t.value for t in a["study"].trials]
     ya = yaml.safe_load((tmp_path / "a.yaml").read_text())
     assert ya == yaml.safe_load((tmp_path / "b.yaml").read_text())
     rp = ya["gait_generator"]["ros__parameters"]

@@ -147,8 +147,6 @@ def test_sigterm_stops_cleanly_then_resumes(tmp_path):
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
-    if "12 trials run" in log:
-        pytest.skip("the sweep finished before the signal arrived")
     assert rc == 130, log
     assert "interrupted" in log and "resume" in log
     n = len(read_results(out))
