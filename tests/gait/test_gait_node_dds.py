@@ -7,6 +7,7 @@ timeout and SIGTERM.
 """
 import math
 import signal
+import select
 import time
 
 import numpy as np
@@ -335,5 +336,38 @@ def test_keyboard_teleop_in_a_pty(ros_domain, harness, tmp_path):
             os.killpg(q.pid, signal.SIGKILL)
             q.wait(5)
         log.close()
+        os.close(master)
+        os.close(slave)
+
+
+def test_keyboard_teleop_keeps_keys_typed_during_startup(ros_domain, tmp_path):
+    """A key typed before the teleop reaches cbreak mode is acted on, not flushed (TCSANOW).
+
+    This was the cause of test_keyboard_teleop_in_a_pty failing now and then under load: the
+    test's first keys arrived while the node was still starting and setcbreak's default
+    TCSAFLUSH threw them away.
+    """
+    import os
+    import pty
+    import subprocess
+
+    master, slave = pty.openpty()
+    q = subprocess.Popen([str(sqtest.ws_exe("soft_quad_gait", "gait_teleop_keyboard"))], stdin=slave,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        os.write(master, b"w")        # at once: long before the node is up
+        end = time.monotonic() + 30.0
+        buf = b""
+        while time.monotonic() < end and b"linear.x = +0.050" not in buf:
+            r, _, _ = select.select([q.stdout], [], [], 0.2)
+            if r:
+                buf += os.read(q.stdout.fileno(), 4096)
+        assert b"linear.x = +0.050" in buf, buf.decode(errors="replace")
+        os.write(master, b"q")
+        assert q.wait(15) == 0
+    finally:
+        if q.poll() is None:
+            os.killpg(q.pid, signal.SIGKILL)
+            q.wait(5)
         os.close(master)
         os.close(slave)

@@ -140,7 +140,9 @@ def main(args=None) -> int:
     old = termios.tcgetattr(fd)
     print(HELP.replace("\n", "\r\n"), end="\r\n")
     try:
-        tty.setcbreak(fd)
+        # TCSANOW, not setcbreak's default TCSAFLUSH: keys typed while the node was still starting
+        # stay in the input queue instead of being thrown away
+        tty.setcbreak(fd, termios.TCSANOW)
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.0)
             r, _, _ = select.select([fd], [], [], 0.05)
