@@ -66,7 +66,9 @@ def test_run_sh_trot_end_to_end(ros_domain, tmp_path):
     assert counts["/clock"] > 100  # best effort (as rclpy subscribes it): may drop under load
     assert counts["/limb_curves"] >= 0.9 * 6 * 100
     assert xs[-1] - xs[0] > 0.01, f"the robot did not move forward: x {xs[0]:.3f} -> {xs[-1]:.3f} m"
-    assert s["headline"]["speed_cm_s"] > 0
+    # the sim runs in lockstep with the gait generator, so the motion does not hang on the machine's
+    # load: 4.44-4.56 cm/s in 7 runs, six of them two at a time (before lockstep: -1.2 .. +5.8)
+    assert s["headline"]["speed_cm_s"] > 2.0, s["headline"]
     assert s["energy"]["energy_j"] > 0
     assert sorted(q.name for q in (out / "plots").glob("*.png")), "no plots"
     gif = out / "gait.gif"

@@ -46,7 +46,9 @@ def generate_launch_description():
         Node(package='soft_quad_sim', executable='sim', name='sim', output='screen',
              parameters=[_config('soft_quad_sim', 'sim'),
                          {'real_time_factor': ParameterValue(lc('real_time_factor'), value_type=float),
-                          'gui': ParameterValue(lc('gui'), value_type=bool)}]),
+                          'gui': ParameterValue(lc('gui'), value_type=bool),
+                          # apply limb_curves at their stamps and wait for the gait generator (as run.sh)
+                          'lockstep': True}]),
         Node(package='soft_quad_gait', executable='gait_generator', name='gait_generator', output='screen',
              parameters=[_config('soft_quad_gait', 'gait_generator'), sim_time,
                          {'gait': lc('gait'),

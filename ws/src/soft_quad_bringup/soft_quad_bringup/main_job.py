@@ -87,9 +87,11 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
     """
     sim_time = {"use_sim_time": True}
     # the sim holds t = 0 until the recorder and the energy monitor subscribe
-    # odom, so the bag and the energy integral hold the whole run
+    # odom, so the bag and the energy integral hold the whole run; lockstep:
+    # the sim applies limb_curves at their stamps and waits for the gait
+    # generator, so the motion does not depend on the machine's load
     sim_params = {"real_time_factor": 0.0 if args.fast else 1.0, "gui": bool(args.gui),
-                  "wait_for_subscribers": 2}
+                  "wait_for_subscribers": 2, "lockstep": True}
     if args.video:
         sim_params["record_path"] = str(out_dir / "gait.gif")
     gait = gait_overrides(args)

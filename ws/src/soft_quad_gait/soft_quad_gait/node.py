@@ -199,11 +199,29 @@ class GaitGeneratorNode(Node):
             if nxt is not None:
                 self.get_logger().warn(f"sample grid restarted (clock {'jumped back' if now_ns < nxt else 'stalled'}"
                                        f" by {abs(now_ns - nxt) * 1e-9:.3f} s)")
-            nxt = now_ns
+            nxt = self._timer_boundary_ns(now_ns, period_ns)
         while nxt <= now_ns + period_ns // 2:
             self._publish_sample(nxt)
             nxt += period_ns
         self._next_ns = nxt
+
+    def _timer_boundary_ns(self, now_ns: int, period_ns: int) -> int:
+        """The timer's due time that this firing serves (<= now): the grid's origin.
+
+        Putting the samples on the timer's own grid means that sample t_n is
+        published at the first clock reading >= t_n. A consumer that waits for
+        the sample of its current time (the sim's ``lockstep``) therefore
+        always gets it; with the grid started at the first clock reading
+        instead, a sample could fall up to a period after the timer's next
+        due time and a waiting sim would never reach that due time.
+        """
+        try:
+            ttnc = self._timer.time_until_next_call()
+        except Exception:  # pragma: no cover - timer gone
+            ttnc = None
+        if ttnc is None or not 0 < ttnc <= period_ns:
+            return now_ns
+        return now_ns + ttnc - period_ns
 
     _MAX_BURST = 20            # samples, or
     _MAX_LAG_NS = 200_000_000  # 0.2 s, whichever is longer

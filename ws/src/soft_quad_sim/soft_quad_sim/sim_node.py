@@ -14,7 +14,14 @@ time source, so it must not wait for /clock itself. ``real_time_factor``
 paces the simulation (1 = real time, 0 = as fast as possible).
 
 NaN / infinite / out-of-range curves are rejected with a (throttled) warning;
-the robot keeps the last valid command. ``record_path`` (``.gif``, or
+the robot keeps the last valid command.
+
+``lockstep`` (off by default; the main job turns it on): each command is
+applied at the sim time of its header stamp and the sim does not step past
+the time its commands cover (``lockstep_period_s``), waiting for the
+controller instead; after ``lockstep_timeout_s`` of wall time without a
+covering command it steps on with the last one (see :mod:`.lockstep`). This
+makes a live run's motion independent of the machine's load. ``record_path`` (``.gif``, or
 ``.mp4`` when imageio-ffmpeg is installed) writes a headless TinyRenderer
 video of the run, closed on shutdown.
 """
@@ -39,6 +46,7 @@ from soft_quad_msgs.msg import FootContacts, LimbCurves
 
 from .config import SimConfig
 from .engine import QuadrupedSim, SimError, validate_curves
+from .lockstep import CommandSchedule
 
 
 def _stamp(t: float):
@@ -76,7 +84,15 @@ class SimNode(Node):
                         "(e.g. a recorder and the energy monitor), so nothing misses the start; 0 = start at once",
             read_only=True, integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self.declare_parameter("wait_timeout_s", 30.0, fdesc(
-            "start anyway (with a warning) after waiting this long for subscribers [s]", 0.0, 3600.0))
+            "start anyway (with a warning) after waiting this long for subscribers, and in lockstep "
+            "for the first limb_curves [s]", 0.0, 3600.0))
+        self.declare_parameter("lockstep", False, ParameterDescriptor(
+            description="apply limb_curves at their stamps and wait for the controller instead of "
+                        "stepping past the sim time its commands cover", read_only=True))
+        self.declare_parameter("lockstep_period_s", 0.01, fdesc(
+            "lockstep: sample period of the controller (1 / gait_generator rate_hz) [s]", 1e-4, 1.0))
+        self.declare_parameter("lockstep_timeout_s", 1.0, fdesc(
+            "lockstep: step on with the last command after waiting this long (wall) [s]", 0.0, 60.0))
         self.declare_parameter("record_path", "", ParameterDescriptor(description="write a video/GIF of the run here ('' = off)", read_only=True))
         self.declare_parameter("record_fps", 15.0, fdesc("video frames per simulated second", 1.0, 60.0))
         self.declare_parameter("record_width", 320, ParameterDescriptor(integer_range=[IntegerRange(from_value=16, to_value=1920, step=1)]))
@@ -101,6 +117,12 @@ class SimNode(Node):
         self.clock_offset = 0.0      # sim time before the last reset
         self.sim_time = 0.0
         self.n_rejected = 0
+        self.schedule = None
+        self._last_clock_wall = 0.0
+        if gp("lockstep").value:
+            self.schedule = CommandSchedule(float(gp("lockstep_period_s").value),
+                                            float(gp("lockstep_timeout_s").value),
+                                            first_timeout_s=float(gp("wait_timeout_s").value))
         self._last_warn = 0.0
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
         self.pub_odom = self.create_publisher(Odometry, "odom", 10)
@@ -147,14 +169,25 @@ class SimNode(Node):
     def _on_curves(self, msg: LimbCurves):
         try:
             th, ph = validate_curves(list(msg.theta), list(msg.phi), self.sim.config.phi_max_rad)
-            self.sim.set_curves(th, ph)
+            if self.schedule is not None:
+                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                if stamp > self.sim_time + 1.0:     # not on sim time (e.g. a wall-clock stamp): apply now
+                    self._warn_throttled(f"limb_curves stamped {stamp:.3f} s, {stamp - self.sim_time:.1f} s "
+                                         f"ahead of sim time: applied on arrival (publish on use_sim_time)")
+                    stamp = self.sim_time
+                self.schedule.push(stamp, (th, ph))
+            else:
+                self.sim.set_curves(th, ph)
         except ValueError as e:
             self.n_rejected += 1
-            now = time.monotonic()
-            if now - self._last_warn > 1.0:
-                self._last_warn = now
-                self.get_logger().warning(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
-                                          f"valid command: {e}")
+            self._warn_throttled(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
+                                 f"valid command: {e}")
+
+    def _warn_throttled(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn > 1.0:
+            self._last_warn = now
+            self.get_logger().warning(text)
 
     def _on_reset(self, request, response):
         try:
@@ -200,6 +233,13 @@ class SimNode(Node):
             n = 10 ** 9
         k = 0
         while k < n:
+            if self.schedule is not None and not self._lockstep_ready():
+                # waiting for the controller: repeat the current /clock now and then, in case the
+                # last one (best effort) was lost and the controller never saw this sim time
+                if t_start - self._last_clock_wall > 0.02:
+                    self.pub_clock.publish(ClockMsg(clock=_stamp(self.sim_time)))
+                    self._last_clock_wall = t_start
+                break
             try:
                 self.sim.step(1)
             except SimError as e:
@@ -208,12 +248,26 @@ class SimNode(Node):
             k += 1
             self.sim_time = self.clock_offset + self.sim.time_s
             self.pub_clock.publish(ClockMsg(clock=_stamp(self.sim_time)))
+            self._last_clock_wall = time.monotonic()
             if self.sim._steps % self.every == 0:
                 self._publish_state()
             if self.writer is not None and self.sim_time >= self.next_frame_t:
                 self._frame()
             if time.monotonic() - t_start > 0.05:
                 break
+
+    def _lockstep_ready(self) -> bool:
+        """Lockstep: may the next step start now? Applies the command due at this sim time."""
+        ok, msg = self.schedule.may_step(self.sim_time, time.monotonic())
+        if msg and self.schedule.suspended:
+            self.get_logger().warning(msg)
+        elif msg:
+            self.get_logger().info(msg)
+        if ok:
+            cmd = self.schedule.due(self.sim_time)
+            if cmd is not None:
+                self.sim.set_curves(*cmd)
+        return ok
 
     def _publish_state(self):
         stamp = _stamp(self.sim_time)
