@@ -21,7 +21,9 @@ applied at the sim time of its header stamp and the sim does not step past
 the time its commands cover (``lockstep_period_s``), waiting for the
 controller instead; after ``lockstep_timeout_s`` of wall time without a
 covering command it steps on with the last one (see :mod:`.lockstep`). This
-makes a live run's motion independent of the machine's load. ``record_path`` (``.gif``, or
+makes a live run's motion independent of the machine's load.
+
+``record_path`` (``.gif``, or
 ``.mp4`` when imageio-ffmpeg is installed) writes a headless TinyRenderer
 video of the run, closed on shutdown.
 """
