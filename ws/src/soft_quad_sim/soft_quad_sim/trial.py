@@ -14,7 +14,9 @@ would be commanded as a jump within one 4 ms step). The joint targets are
 commanded at every physics step.
 All metrics below refer to the gait phase only (t = 0 .. duration_s after
 settling). Samples are taken every ``sample_steps`` steps, the step count
-closest to 20 ms (5 steps = 20.8 ms at the default 1/240 s), and at the end.
+closest to 1/60 s (4 steps at the default 1/240 s: 60 Hz, the sim node's
+odometry rate, so that the 1/60 s window of the peak measures is resolved),
+and at the end.
 Every sample is kept in ``TrialResult.trajectory`` (:class:`Trajectory`).
 
 Steps of :func:`run_trial`: :func:`plan_trial` (gait and command table),
@@ -56,6 +58,25 @@ Metric definitions (documented choices):
   time of each sample (the input of ``soft_quad_core.measures`` for any part
   of the run); all of them are taken from ``trajectory``.
 
+Run measures (``soft_quad_core.measures.measure_run`` of the body centre over
+the whole gait phase, lambda = the gait's ``turn_radius_m``): every field of
+``RunMeasures`` reads as a ``TrialResult`` attribute of the same name and is a
+key of ``to_dict()``, prefixed ``m_`` where the name clashes with a field of
+the trial (``m_duration_s``); ``notes`` become ``measure_notes``: ``peak_speed_mps``
+(1/30 s window), ``peak_speed_60hz_mps``, ``net_speed_mps`` (along the initial
+heading), ``path_length_speed_mps``, ``mean_yaw_rate_radps``,
+``peak_yaw_rate_radps``, ``turn_radius_achieved_m``,
+``peak_angular_speed_per_turn_radius`` and the rest. ``mean_speed_mps`` above
+is none of them: it is the velocity along the heading (a turn's arc speed).
+
+Gait class (``soft_quad_core.gait_class``): the support quantities of
+``support_measures`` (``SUPPORT_KEYS``, fields of the same names) from the
+foot and body contacts after the start blend, the heel slip scaled to that
+part and divided by the ground spread s = 2 rho sin(pi D) (eq. 17), and
+``gait_class`` / ``gait_class_reasons``: ``classify`` with its default
+thresholds. A sweep keeps the quantities, so it can classify again with
+other thresholds.
+
 Outcomes: "ok"; "fell" (and, with ``stop_on_fall``, the trial stops there);
 "ik_failed" (the gait library raised GaitError caused by an unreachable
 heel); "invalid" (any other rejected parameter); "unstable" (NaN or an
@@ -81,10 +102,21 @@ from .engine import SimEngine, SimError, make_engine
 
 SETTLE_S = 1.0
 START_BLEND_S = 0.5
-SAMPLE_PERIOD_S = 0.02
+SAMPLE_PERIOD_S = 1.0 / 60.0
 #: explosion criteria of the "unstable" outcome
 MAX_SPEED_MPS = 20.0
 MAX_HEIGHT_M = 2.0
+
+
+def _measure_names() -> frozenset:
+    from dataclasses import fields as _fields
+
+    from soft_quad_core.gait_class import SUPPORT_KEYS
+    from soft_quad_core.measures import RunMeasures
+    return frozenset([f.name for f in _fields(RunMeasures) if f.name != "notes"] + list(SUPPORT_KEYS))
+
+
+_MEASURE_NAMES = _measure_names()
 
 
 @dataclass
@@ -148,7 +180,22 @@ class TrialResult:
     sample_period_s: float = 0.0
     duty_factor_measured: list = field(default_factory=list)
     engine: str = ""
+    measures: dict = field(default_factory=dict)     # soft_quad_core.measures.RunMeasures.to_dict()
+    support: dict = field(default_factory=dict)      # soft_quad_core.gait_class.support_measures
+    gait_class: str = ""
+    gait_class_reasons: str = ""
     trajectory: Trajectory = field(default_factory=Trajectory.empty)
+
+    def __getattr__(self, name):
+        # the run measures and support quantities read as fields (module docstring)
+        d = self.__dict__
+        for src in ("measures", "support"):
+            if name in d.get(src, {}):
+                v = d[src][name]
+                return float("nan") if v is None else v
+        if name in _MEASURE_NAMES:
+            return float("nan")     # not measured (the trial did not run)
+        raise AttributeError(name)
 
     def to_dict(self, include_arrays: bool = False) -> dict:
         """Plain-Python dict (NaN -> None); arrays and the trajectory only with ``include_arrays``."""
@@ -168,6 +215,15 @@ class TrialResult:
                 v = None
             if k == "duty_factor_measured" and not include_arrays:
                 continue
+            if k in ("measures", "support"):
+                for mk, mv in v.items():
+                    if mk == "notes":
+                        out["measure_notes"] = "; ".join(mv)
+                        continue
+                    if isinstance(mv, float) and not math.isfinite(mv):
+                        mv = None
+                    out[mk if mk not in self.__dict__ else "m_" + mk] = mv
+                continue
             out[k] = v
         return out
 
@@ -183,6 +239,7 @@ class TrialPlan:
     n_gait: int                  # physics steps of the gait phase
     n_settle: int                # physics steps of settling
     sample_steps: int            # physics steps between samples
+    start_blend_s: float = START_BLEND_S
 
 
 class TrialRejected(Exception):
@@ -261,7 +318,8 @@ def plan_trial(params, duration_s: float, config: SimConfig | None, settle_s: fl
     except Exception as e:
         raise TrialRejected("invalid", f"{type(e).__name__}: {e}") from None
     return TrialPlan(cfg, gait, np.asarray(th0, float), np.asarray(ph0, float), q_cmd, n_gait,
-                     int(round(float(settle_s) / dt)), max(1, int(round(SAMPLE_PERIOD_S / dt))))
+                     int(round(float(settle_s) / dt)), max(1, int(round(SAMPLE_PERIOD_S / dt))),
+                     float(start_blend_s))
 
 
 def start_trial(plan: TrialPlan, sim_factory: Callable[[SimConfig], SimEngine] | None = None) -> SimEngine:
@@ -379,6 +437,34 @@ def trial_metrics(res: TrialResult, traj: Trajectory, plan: TrialPlan) -> None:
     res.yaw_rad = traj.yaw_rad.copy()
     res.time_s = traj.time_s.copy()
     res.base_xy = traj.base_xyz[:, :2].copy()
+    _measure_and_classify(res, traj, plan)
+
+
+def _measure_and_classify(res: TrialResult, traj: Trajectory, plan: TrialPlan) -> None:
+    """``res.measures``, ``res.support`` and the gait class (module docstring)."""
+    from soft_quad_core import gait_class, measures
+
+    lam = float(res.params.get("turn_radius_m", 0.0) or 0.0)
+    try:
+        res.measures = measures.measure_run(traj.time_s, traj.centre_xyz[:, 0], traj.centre_xyz[:, 1],
+                                            traj.yaw_rad, turn_radius_m=lam, yaw_unwrapped=True,
+                                            body_length_m=plan.config.body_length_m).to_dict()
+    except measures.MeasureError as e:
+        res.measures = {"notes": [f"no run measures: {e}"]}
+    p = plan.gait.params
+    rho, D, f = float(p.stride_radius_m), float(p.duty_cycle), float(p.frequency_hz)
+    skip = min(plan.start_blend_s, 0.5 * float(traj.time_s[-1]))
+    T = float(traj.time_s[-1])
+    frac = (T - skip) / T if T > 0 else 0.0
+    slip = res.slip_m * frac if math.isfinite(res.slip_m) else None
+    if f > 0 and math.isfinite(f):
+        res.support = gait_class.support_measures(traj.time_s, traj.foot_contact, traj.body_on_ground,
+                                                  frequency_hz=f, ground_spread_m=2.0 * rho * math.sin(math.pi * D),
+                                                  slip_m=slip, skip_s=skip)
+    q = {**res.measures, **res.support, "outcome": res.outcome, "fell": res.fell,
+         "roll_max_rad": res.roll_max_rad, "pitch_max_rad": res.pitch_max_rad}
+    c = gait_class.classify(q)
+    res.gait_class, res.gait_class_reasons = c.label, "; ".join(c.reasons)
 
 
 def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
@@ -411,8 +497,8 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         res.sim_time_s = sim.time_s
     finally:
         sim.close()
-    trial_metrics(res, traj, plan)
     res.fell = fell_t is not None and res.outcome != "unstable"
     res.fell_time_s = fell_t
+    trial_metrics(res, traj, plan)
     res.wall_time_s = time.perf_counter() - wall0
     return res

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 #: Bump when the meaning of a row changes; part of every key.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2   # 2: 60 Hz trial samples; run measures, support quantities and gait class in each row
 
 #: Parameter columns, in GaitParams order (+ k of eq. 20).
 PARAM_COLUMNS = ["gait", "stride_radius_m", "duty_cycle", "x_d_m", "frequency_hz", "delta_t_s",
