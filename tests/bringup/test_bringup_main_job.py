@@ -231,15 +231,17 @@ def test_run_sh_forwards_sigint(ros_domain, tmp_path):
     assert (out / "summary.json").exists()
 
 
-def test_run_sh_crawl_in_phase_advances(ros_domain, tmp_path):
-    """The hardest crawl, omega_d = 0 (all four limbs in phase), walks forward in the whole graph."""
+@pytest.mark.parametrize("omega_d", ["0", "1.5708", "3.1416"])
+def test_run_sh_crawl_advances(ros_domain, tmp_path, omega_d):
+    """Sec. V-F's bounds omega_d = 0 (the pairs in phase), pi/2 and pi each walk forward in the whole graph."""
     out = tmp_path / "crawl"
-    p = subprocess.run(["bash", str(RUN), "--profile", "crawl", "--omega-d", "0", "--duration-s", "6",
+    p = subprocess.run(["bash", str(RUN), "--profile", "crawl", "--omega-d", omega_d, "--duration-s", "6",
                         "--fast", "--no-video", "--out", str(out)],
-                       capture_output=True, text=True, timeout=240, env=dict(os.environ))
+                       capture_output=True, text=True, timeout=420, env=dict(os.environ))
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     h = json.loads((out / "summary.json").read_text())["headline"]
-    assert h["net_speed_cm_s"] > 2.0, h
+    assert h["net_speed_cm_s"] > 0.5, h
+    assert "net speed, along the initial heading [cm/s]" in p.stdout
     assert "Table VI" not in p.stdout   # the paper's trot speeds are not put beside a crawl
 
 

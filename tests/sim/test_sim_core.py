@@ -234,10 +234,11 @@ def test_best_trot_moves_forward_and_does_not_fall(engine):
     assert "contact_pattern" not in d and "trajectory" not in d and d["outcome"] == "ok"
     import json
     json.dumps(d)
-    # every sample is kept: 10 s at 5 steps (20.8 ms) per sample, plus the start and the end
+    # every sample is kept: 10 s at 4 steps (1/60 s) per sample, plus the start and the end
     tr = r.trajectory
     n = len(tr)
-    assert n == len(r.path_xy) == int(np.ceil(2400 / 5)) + 1
+    assert n == len(r.path_xy) == int(np.ceil(2400 / 4)) + 1
+    assert r.sample_period_s == pytest.approx(1 / 60)
     assert tr.time_s[0] == 0.0 and tr.time_s[-1] == pytest.approx(10.0)
     assert np.all(np.diff(tr.time_s) > 0)
     assert tr.centre_xyz.shape == (n, 3) and tr.heel_xyz.shape == (n, 4, 3) and tr.foot_force_n.shape == (n, 4)
@@ -247,6 +248,10 @@ def test_best_trot_moves_forward_and_does_not_fall(engine):
     assert not tr.body_on_ground.any() and np.all(tr.heel_xyz[:, :, 2] > -0.01)
     assert r.engine == engine
     json.dumps(r.to_dict(include_arrays=True))
+    # the run measures (soft_quad_core.measures) and the gait class are part of the result
+    assert d["peak_speed_60hz_mps"] >= d["peak_speed_mps"] > d["net_speed_mps"] > 0.02
+    assert d["gait_class"] in ("trot", "slipping", "crawl", "irregular", "stalled") and d["gait_class_reasons"]
+    assert 0.0 <= d["diagonal_fraction"] <= 1.0 and d["diagonal_alternations_per_cycle"] > 1.0
 
 
 def test_trotting_60s_numerically_stable(engine):

@@ -4,22 +4,34 @@ What is run (all in the simulated robot of ``soft_quad_sim`` through its trial
 API, in the PyBullet engine or with ``--engine mujoco`` in the MuJoCo one,
 headless, in parallel worker processes):
 
+Every speed and turn rate is a measure of ``soft_quad_core.measures`` on the
+trial's body centre (the trial API's ``TrialResult`` fields of the same names),
+put beside the paper's figure that is the same measure:
+
 * **Table VI** — straight trot at the paper's best gait (rho = 6 cm, D = 0.2,
-  x_d = 10 cm, f = 0.8 Hz, delta_t = 0.42 s): mean forward speed.
-* **Table VII** — turns at lambda = 40, 50, 60 cm, right and left, the same
-  gait otherwise (rho_I = rho, eq. 24 for rho_O, eq. 25 for the body bend):
-  angular speed per turn radius, the trial API's
-  ``angular_speed_per_turn_radius``.
+  x_d = 10 cm, f = 0.8 Hz, delta_t = 0.42 s): the **peak speed** over a 1/30 s
+  window (a 30 fps video's frame period; Table VI is a peak speed, Sec. VI)
+  beside the paper's, the 1/60 s peak beside it; the net speed along the
+  initial heading and the path-length speed on rows of their own.
+* **Table VII** — turns at lambda = 40, 50, 60 cm, right and left (the paper's
+  Fig. 11 strides: rho_I = 4 cm, eq. 24 with d = 8 cm, eq. 25 for the body
+  bend): the **peak angular speed per turn radius** (peak |yaw rate| over
+  1/30 s / |lambda|) beside the paper's; the mean yaw rate per turn radius
+  and the achieved turn radius beside it, named as such.
 * **Tables VIII-X** — energy of the optimised trot (Trotting_1) and the
   non-optimised flat-ground trots (Trotting_2..5: D = 0.15, 0.25; f = 0.9,
-  0.7 Hz) against crawling at omega_d in {0, pi/2, pi} and f in {0.5, 0.75,
-  1.0} Hz, over the paper's fixed distance of 3.0 m. The paper measured these
-  on the prototype; here the energy is the pneumatic supply model of
-  ``soft_quad_pneumatics`` driven by the gait's commanded curve parameters
-  (eq. 26, gauge supply pressure x flow at ANR), as mean power x the time the
-  simulated robot needs for 3.0 m at its simulated speed. The sloped and
-  irregular-terrain rows (Trotting_6, 7) need terrain the model does not
-  have and are listed as not reproduced. The energy saving is eq. (27).
+  0.7 Hz) against crawling (``soft_quad_gait.gaits.crawl_params``: eqs. 18-19,
+  the crawl posture) at omega_d in {0, pi/2, pi} and f in {0.5, 0.75, 1.0} Hz,
+  over the paper's fixed distance of 3.0 m. Each gait is run until its body
+  centre has covered 3.0 m along its initial heading (at most
+  ``--max-distance-time-s``); the time it took is measured, not extrapolated.
+  The paper measured the energy on the prototype; here it is the pneumatic
+  supply model of ``soft_quad_pneumatics`` driven by the gait's commanded
+  curve parameters (eq. 26, gauge supply pressure x flow at ANR): the energy
+  to inflate the robot plus the gait's periodic mean power x that time. The
+  sloped and irregular-terrain rows (Trotting_6, 7) need terrain the model
+  does not have and are listed as not reproduced. The energy saving is
+  eq. (27).
 
 ``--quick`` runs shorter trials and fewer cases (a pipeline check); its
 numbers are not for comparison, so it writes ``runs/reproduce-quick.md`` by
@@ -65,8 +77,29 @@ OMEGA_LABEL = {0.0: "0", math.pi / 2: "pi/2", math.pi: "pi"}
 ENGINE_LABEL = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}
 
 
-def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, engine: str = "pybullet") -> dict:
-    """One experiment in a worker process: a trial in ``engine``, and for energy rows the supply model."""
+def time_to_distance(time_s, xy, yaw0: float, distance_m: float):
+    """(first time [s] the point has covered ``distance_m`` along the initial heading, or None;
+    the largest distance it covered along it [m])."""
+    import numpy as np
+
+    xy = np.asarray(xy, float)
+    if len(xy) < 2:
+        return None, 0.0
+    d = (xy[:, 0] - xy[0, 0]) * math.cos(yaw0) + (xy[:, 1] - xy[0, 1]) * math.sin(yaw0)
+    hit = np.nonzero(d >= distance_m)[0]
+    if not len(hit):
+        return None, float(d.max())
+    i = int(hit[0])
+    t = np.asarray(time_s, float)
+    # linear between the two samples around the crossing
+    t_hit = t[i] if i == 0 else t[i - 1] + (t[i] - t[i - 1]) * (distance_m - d[i - 1]) / (d[i] - d[i - 1])
+    return float(t_hit), float(d.max())
+
+
+def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, engine: str = "pybullet",
+         distance_m: float = 0.0, max_distance_time_s: float = 0.0) -> dict:
+    """One experiment in a worker process: a trial in ``engine``; for energy rows the supply model and,
+    with ``distance_m`` > 0, a run until the body centre has covered it (at most ``max_distance_time_s``)."""
     from soft_quad_gait.gaits import Gait, GaitError, GaitParams
     from soft_quad_sim.config import SimConfig
     from soft_quad_sim.trial import run_trial
@@ -87,7 +120,40 @@ def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, 
                              "window_s": energy_s}
         except GaitError as err:
             out["energy"] = {"error": str(err)}
+        if distance_m > 0:
+            out["distance"] = _cover(params, res, distance_m, max_distance_time_s, engine)
     out["wall_s"] = time.monotonic() - t0
+    return out
+
+
+def _cover(params, res, distance_m: float, max_time_s: float, engine: str) -> dict:
+    """Run the gait until its body centre covers ``distance_m`` along the initial heading (module docstring)."""
+    from soft_quad_sim.config import SimConfig
+    from soft_quad_sim.trial import run_trial
+
+    out = {"distance_m": distance_m, "max_time_s": max_time_s, "time_s": None, "covered_m": None,
+           "run_s": None, "outcome": res.outcome}
+    if res.outcome != "ok" or len(res.time_s) < 2:
+        out["why"] = f"the {res.duration_s:g} s trial ended {res.outcome}"
+        return out
+    t_hit, covered = time_to_distance(res.time_s, res.path_xy, float(res.yaw_rad[0]), distance_m)
+    run_s = res.duration_s
+    v = res.net_speed_mps
+    if t_hit is None and v > 0:
+        run_s = min(max_time_s, 1.3 * distance_m / v + 2.0)
+        long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine))
+        out["outcome"] = long.outcome
+        if long.outcome == "ok" or len(long.time_s) > 1:
+            t_hit, covered = time_to_distance(long.time_s, long.path_xy, float(long.yaw_rad[0]), distance_m)
+        if t_hit is None and long.outcome == "ok" and run_s < max_time_s:
+            run_s = max_time_s     # slower than its first 10 s: one more try, at the cap
+            long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine))
+            out["outcome"] = long.outcome
+            t_hit, covered = time_to_distance(long.time_s, long.path_xy, float(long.yaw_rad[0]), distance_m)
+    out.update(time_s=t_hit, covered_m=covered, run_s=run_s)
+    if t_hit is None:
+        out["why"] = (f"net speed {100 * v:+.2f} cm/s in the first {res.duration_s:g} s: it does not advance"
+                      if not v > 0 else f"covered {covered:.2f} m in {run_s:.0f} s ({out['outcome']})")
     return out
 
 
@@ -113,19 +179,27 @@ def plan(quick: bool):
 
 
 def _energy_3m_kj(row: dict) -> float | None:
-    """Energy for the paper's fixed 3.0 m [kJ]: inflating the robot from vented,
-    plus the gait's periodic mean power x the time 3.0 m take at the simulated
-    speed. None when the trial failed or the robot does not advance."""
+    """Energy for the paper's fixed 3.0 m [kJ]: inflating the robot from vented, plus the gait's
+    periodic mean power x the measured time the body centre took to cover 3.0 m. None when the
+    run did not cover it (``row["distance"]["why"]`` says why)."""
     e = row.get("energy") or {}
     p = e.get("mean_power_w")
-    v = row["trial"].get("mean_speed_mps")
-    if p is None or v is None or not (v > 1e-3) or row["trial"].get("outcome") != "ok":
+    t = (row.get("distance") or {}).get("time_s")
+    if p is None or t is None:
         return None
-    return (e.get("fill_energy_j", 0.0) + p * FIXED_DISTANCE_M / v) / 1000.0
+    return (e.get("fill_energy_j", 0.0) + p * t) / 1000.0
+
+
+def _cm(v, spec=".1f"):
+    return _fmt(None if v is None else 100.0 * v, spec)
 
 
 def _fmt(v, spec=".2f"):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _x100(v):
+    return None if v is None else 100.0 * v
 
 
 def _pct_err(ours, paper):
@@ -152,61 +226,92 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
 
     # Table VI
     best = by.get(("speed", "best"))
+    P6 = TABLE_VI["pybullet_cm_s"]
     L += ["## Table VI — straight trot speed", "",
-          "| model | speed [cm/s] | speed [BL/s] | outcome |", "|---|---|---|---|"]
+          "The paper's Table VI is a **peak speed** (abstract and Sec. VI: \"trots at a peak speed of 1.24 "
+          "body lengths per second\"), estimated from video frames (Sec. V-C). Ours: the largest body-centre "
+          "speed over a 1/30 s window (a 30 fps video's frame period) and over 1/60 s; the net speed (along "
+          "the initial heading over the whole run) and the path-length speed are not in the paper and stand "
+          "on rows of their own (`soft_quad_core.measures`).", "",
+          "| measure | ours [cm/s] | ours [BL/s] | paper PyBullet [cm/s] | paper prototype [cm/s] |",
+          "|---|---|---|---|---|"]
     if best:
         t = best["trial"]
-        v = t.get("mean_speed_mps")
-        L.append(f"| ours ({ENGINE_LABEL[engine]}, this repo) | {_fmt(None if v is None else 100 * v, '.1f')} | "
-                 f"{_fmt(t.get('speed_bl_per_s'))} | {t.get('outcome')} |")
-    L += [f"| paper, PyBullet model | {TABLE_VI['pybullet_cm_s']:.1f} | "
-          f"{TABLE_VI['pybullet_cm_s'] / 100 / C.BODY_LENGTH_M:.2f} | |",
-          f"| paper, prototype | {TABLE_VI['prototype_cm_s']:.1f} | {C.SPEED_PROTOTYPE_BL_PER_S} | |", ""]
-    if best and best["trial"].get("mean_speed_mps") is not None:
-        err = _pct_err(100 * best["trial"]["mean_speed_mps"], TABLE_VI["pybullet_cm_s"])
-        L += [f"Difference from the paper's PyBullet model: {_fmt(err, '+.1f')} %.", ""]
+        L += [f"| peak speed, 1/30 s window | {_cm(t.get('peak_speed_mps'))} | "
+              f"{_fmt(t.get('peak_speed_bl_per_s'))} | {P6:.1f} ({P6 / 100 / C.BODY_LENGTH_M:.2f} BL/s) | "
+              f"{TABLE_VI['prototype_cm_s']:.1f} ({C.SPEED_PROTOTYPE_BL_PER_S} BL/s) |",
+              f"| peak speed, 1/60 s window | {_cm(t.get('peak_speed_60hz_mps'))} | "
+              f"{_fmt(t.get('peak_speed_60hz_bl_per_s'))} | | |",
+              f"| net speed, along the initial heading | {_cm(t.get('net_speed_mps'), '.2f')} | "
+              f"{_fmt(t.get('net_speed_bl_per_s'))} | not in the paper | |",
+              f"| path-length speed (path traced at 1/30 s) | {_cm(t.get('path_length_speed_mps'))} | | "
+              "not in the paper | |", "",
+              f"Outcome {t.get('outcome')}, gait class `{t.get('gait_class') or '-'}`. Peak speed against the "
+              f"paper's PyBullet model: {_fmt(_pct_err(_x100(t.get('peak_speed_mps')), P6), '+.1f')} %.", ""]
 
     # Table VII
-    L += ["## Table VII — turning: angular speed per turn radius [rad m^-1 s^-1]", "",
-          "| direction | lambda [cm] | ours | yaw rate [rad/s] | paper PyBullet | paper prototype | outcome |",
-          "|---|---|---|---|---|---|---|"]
+    L += ["## Table VII — turning: peak angular speed per turn radius [rad m^-1 s^-1]", "",
+          "The paper's Table VII is a **peak angular speed per turn radius** (Sec. VI: \"a peak angular speed "
+          "of 1.99 rad per turn radius per second\"), estimated like Table VI from video; its values fall like "
+          "1/lambda^2 at a nearly constant speed (2.36 x 0.4^2 = 0.38 m/s), i.e. |yaw rate| / |lambda| with the "
+          "unit read as rad m^-1 s^-1. Ours: the peak |yaw rate| over a 1/30 s window / |lambda| beside it; the "
+          "mean yaw rate per turn radius and the achieved turn radius (net speed / mean yaw rate, arc form) "
+          "are not in the paper.", "",
+          "| direction | lambda [cm] | ours: peak / lambda | paper PyBullet | paper prototype | "
+          "ours: mean yaw rate / lambda | mean yaw rate [rad/s] | achieved radius [cm] | net speed [cm/s] | "
+          "outcome |", "|---|---|---|---|---|---|---|---|---|---|"]
     for (side, r), (pp, pr) in TABLE_VII.items():
         row = by.get(("turn", (side, r)))
         if row is None:
             continue
         t = row["trial"]
-        L.append(f"| {side} | {r} | {_fmt(t.get('angular_speed_per_turn_radius'))} | "
-                 f"{_fmt(t.get('yaw_rate_radps'), '+.3f')} | {pp} | {pr} | {t.get('outcome')} |")
+        rad = t.get("turn_radius_achieved_m")
+        L.append(f"| {side} | {r} | {_fmt(t.get('peak_angular_speed_per_turn_radius'))} | {pp} | {pr} | "
+                 f"{_fmt(t.get('mean_angular_speed_per_turn_radius'), '.3f')} | "
+                 f"{_fmt(t.get('mean_yaw_rate_radps'), '+.3f')} | "
+                 f"{'straight' if rad is None else _cm(rad, '+.0f')} | {_cm(t.get('net_speed_mps'), '.2f')} | "
+                 f"{t.get('outcome')} |")
     L.append("")
 
     # Tables VIII-X
-    L += ["## Tables VIII-IX — energy over 3.0 m [kJ]", "",
-          "| gait | f [Hz] | D | omega_d | speed [cm/s] | mean power [W] | ours [kJ] | paper (prototype) [kJ] |",
-          "|---|---|---|---|---|---|---|---|"]
-    trot_e, crawl_e = {}, {}
+    L += [f"## Tables VIII-IX — energy over {FIXED_DISTANCE_M:g} m [kJ]", "",
+          f"Each gait ran until its body centre had covered {FIXED_DISTANCE_M:g} m along its initial heading "
+          "(*time*, measured); energy = inflating the robot from vented + the gait's periodic mean power "
+          "(supply model) x that time.", "",
+          "| gait | f [Hz] | D | omega_d | net speed [cm/s] | peak speed [cm/s] | time for 3 m [s] | "
+          "mean power [W] | ours [kJ] | paper (prototype) [kJ] |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    trot_e, crawl_e, why = {}, {}, []
+
+    def energy_row(label, f, d, w, row, kj):
+        e = _energy_3m_kj(row)
+        t = row["trial"]
+        dist = row.get("distance") or {}
+        if e is None:
+            why.append(f"- {label} (f = {f} Hz{'' if w is None else ', omega_d = ' + OMEGA_LABEL[w]}): "
+                       f"{dist.get('why', 'not run to 3 m')}")
+        L.append(f"| {label} | {f} | {d} | {'—' if w is None else OMEGA_LABEL[w]} | "
+                 f"{_cm(t.get('net_speed_mps'), '.2f')} | {_cm(t.get('peak_speed_mps'))} | "
+                 f"{_fmt(dist.get('time_s'), '.0f')} | {_fmt((row.get('energy') or {}).get('mean_power_w'))} | "
+                 f"{_fmt(e)} | {kj} |")
+        return e
+
     for name, f, d, kj in TABLE_VIII:
         row = by.get(("energy", name))
-        if row is None:
-            continue
-        e = _energy_3m_kj(row)
-        trot_e[name] = e
-        v = row["trial"].get("mean_speed_mps")
-        L.append(f"| {name} | {f} | {d} | — | {_fmt(None if v is None else 100 * v, '.1f')} | "
-                 f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
+        if row is not None:
+            trot_e[name] = energy_row(name, f, d, None, row, kj)
     for name, kj in TABLE_VIII_TERRAIN:
-        L.append(f"| {name} | 0.8 | 0.2 | — | not reproduced: the model has flat ground only | | | {kj} |")
+        L.append(f"| {name} | 0.8 | 0.2 | — | not reproduced: the model has flat ground only | | | | | {kj} |")
     for (f, w), kj in TABLE_IX.items():
         row = by.get(("energy", ("crawl", f, w)))
-        if row is None:
-            continue
-        e = _energy_3m_kj(row)
-        crawl_e[(f, w)] = e
-        v = row["trial"].get("mean_speed_mps")
-        L.append(f"| crawl | {f} | — | {OMEGA_LABEL[w]} | {_fmt(None if v is None else 100 * v, '.1f')} | "
-                 f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
-    L += ["", "— in *ours [kJ]*: the simulated robot does not advance with that gait (mean forward speed "
-          "<= 1 mm/s, or negative), so it never covers 3.0 m. Mean power is the gait's periodic power "
-          "from the supply model; the energy adds the inflation of the robot from vented.", ""]
+        if row is not None:
+            crawl_e[(f, w)] = energy_row("crawl", f, "—", w, row, kj)
+    L += ["", "Net and peak speed: the first 10 s (as Table VI). D of a crawl: the crawl's stance is 3/4 of "
+          "the cycle (`soft_quad_gait.gaits`, item 5); omega_d of a trot: none.", ""]
+    if why:
+        L += [f"Runs that did not cover {FIXED_DISTANCE_M:g} m (— in *ours*):", ""] + why + [""]
+    else:
+        L += [f"Every run covered {FIXED_DISTANCE_M:g} m.", ""]
     L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
           "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
     from soft_quad_pneumatics.energy import energy_saving_percent
@@ -267,6 +372,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--engine", choices=tuple(ENGINE_LABEL), default="pybullet",
                     help="simulator engine: pybullet (the paper's, default) or mujoco")
+    ap.add_argument("--max-distance-time-s", type=float, default=None,
+                    help=f"longest run of an energy gait to cover {FIXED_DISTANCE_M:g} m [s] (default 400, quick 15)")
     ap.add_argument("--out", type=Path, default=None,
                     help="output file (default REPRODUCTION.md at the repo root, REPRODUCTION-mujoco.md for "
                          "mujoco; with --quick runs/reproduce-quick[-mujoco].md)")
@@ -279,13 +386,17 @@ def main(argv=None) -> int:
     root = Path(os.environ.get("SOFT_QUAD_ROOT", Path.cwd()))
     out = args.out or default_output(root, args.quick, args.engine)
     out.parent.mkdir(parents=True, exist_ok=True)
+    max_cover = args.max_distance_time_s or (15.0 if args.quick else 400.0)
+    if not (math.isfinite(max_cover) and max_cover > 0):
+        ap.error("--max-distance-time-s must be positive")
     jobs = plan(args.quick)
     energy_s = min(duration, 5.0) if args.quick else 10.0
     t0 = time.monotonic()
     rows = []
     print(f"[reproduce] {len(jobs)} runs of {duration:g} s in {args.engine} on {args.workers} worker(s)", flush=True)
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
-        futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s, args.engine) for kind, key, p in jobs]
+        futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s, args.engine, FIXED_DISTANCE_M,
+                          max_cover) for kind, key, p in jobs]
         for i, fut in enumerate(futs, 1):
             row = fut.result()
             rows.append(row)

@@ -45,6 +45,9 @@ Metric definitions (documented choices):
 * ``fell``: |roll| or |pitch| above ``SimConfig.fall_tilt_rad`` (60 deg), or a
   coupler centre below ``SimConfig.fall_height_m`` (default: the body height
   h = 4 cm, i.e. the body is within 2 cm of the floor: it lies on its belly).
+  A crawl (``gait = "crawl"``) rests its body on the floor while its limbs
+  swing, by design (``soft_quad_gait.gaits``, item 5: the crawl posture), so
+  for a crawl only the tilt criterion applies.
   ``fell_time_s`` is the gait time of the first such sample.
 * ``slip_m``: total horizontal sliding of the heels on the floor: for every
   limb and every pair of consecutive samples in which that limb's heel
@@ -197,6 +200,20 @@ class TrialResult:
             return float("nan")     # not measured (the trial did not run)
         raise AttributeError(name)
 
+    def measure(self, point: str = "centre", window_s: float | None = None):
+        """``soft_quad_core.measures.RunMeasures`` of the gait phase at ``point``: "centre" (the body
+        centre, what ``measures`` holds) or "base_link" (the front coupler: what the sim node's
+        odometry, and so a bag, gives). Raises MeasureError when the trial has no samples."""
+        from soft_quad_core import measures as _m
+
+        if point not in ("centre", "base_link"):
+            raise ValueError(f"point must be 'centre' or 'base_link', got {point!r}")
+        xy = self.path_xy if point == "centre" else self.base_xy
+        lam = float(self.params.get("turn_radius_m", 0.0) or 0.0)
+        kw = {} if window_s is None else {"window_s": window_s}
+        return _m.measure_run(self.time_s, xy[:, 0] if len(xy) else [], xy[:, 1] if len(xy) else [], self.yaw_rad,
+                              turn_radius_m=lam, yaw_unwrapped=True, **kw)
+
     def to_dict(self, include_arrays: bool = False) -> dict:
         """Plain-Python dict (NaN -> None); arrays and the trajectory only with ``include_arrays``."""
         out = {}
@@ -343,6 +360,8 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     cfg = plan.config
     dt = cfg.time_step_s
     fall_h = cfg.fall_height_m if cfg.fall_height_m > 0 else cfg.body_height_m
+    if str(getattr(plan.gait.params, "gait", "")) == "crawl":
+        fall_h = -math.inf      # a crawl rests on its belly by design: only the tilt criterion applies
     n_gait, every, q_cmd = plan.n_gait, plan.sample_steps, plan.q_cmd
     cols = {k: [] for k in ("t", "centre", "yaw", "roll", "pitch", "height", "contact", "force", "heel", "body",
                             "base")}

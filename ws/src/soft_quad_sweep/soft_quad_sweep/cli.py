@@ -182,7 +182,13 @@ def cmd_run(args) -> int:
         return 1
     run_kw = dict(backend=backend, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.no_progress, mp_context=args.mp_context)
-    summary = run_sweep(grid.points(), settings, args.output, limit=args.limit, **run_kw)
+    points = list(grid.points())
+    if args.shuffle is not None:
+        # a seeded order: the keys do not depend on it (resuming works), and a run stopped part-way
+        # is a uniform sample of the grid rather than its first axes' low values
+        import random
+        random.Random(args.shuffle).shuffle(points)
+    summary = run_sweep(points, settings, args.output, limit=args.limit, **run_kw)
     print(summary.text())
     if summary.interrupted:
         return 130
@@ -221,13 +227,30 @@ def confirm(points: int, args) -> bool:
 
 
 def cmd_report(args) -> int:
+    from soft_quad_core.gait_class import Thresholds
+
     from .report import make_report
 
+    try:
+        th = Thresholds.from_dict({**Thresholds().to_dict(), **dict(_kv(x) for x in args.threshold)})
+    except (TypeError, ValueError) as e:
+        raise GridError(f"--threshold: {e}") from None
     rep = make_report(args.results, args.dir, min_speed_mps=args.min_speed, top=args.top,
-                      heatmaps=not args.no_heatmaps, confirm=args.confirm)
+                      heatmaps=not args.no_heatmaps, confirm=args.confirm, criterion=args.criterion,
+                      thresholds=th, title=args.title, preamble=args.note)
     print(rep["markdown"] if args.print else f"wrote {args.dir}/report.md, report.json and "
           f"{len(rep['heatmaps'])} heatmaps")
     return 0
+
+
+def _kv(s: str):
+    k, sep, v = s.partition("=")
+    if not sep:
+        raise GridError(f"--threshold {s!r}: expected NAME=VALUE")
+    try:
+        return k.strip(), float(v)
+    except ValueError:
+        raise GridError(f"--threshold {s!r}: {v!r} is not a number") from None
 
 
 def cmd_optimise(args) -> int:
@@ -319,6 +342,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("-y", "--yes", action="store_true",
                    help=f"do not ask before more than {CONFIRM_ABOVE_POINTS} trials on a terminal")
     p.add_argument("--report", metavar="DIR", help="write the report to DIR when done")
+    p.add_argument("--shuffle", type=int, default=None, metavar="SEED",
+                   help="run the points in an order shuffled with SEED (a run stopped part-way is then a "
+                        "uniform sample of the grid; resuming works with any order)")
     c = p.add_argument_group("two-stage sweep (screen in --engine, confirm in another engine)")
     c.add_argument("--confirm", choices=("pybullet", "mujoco"), default=None, metavar="ENGINE",
                    help="after the run, re-run its stable gaits in ENGINE (pybullet or mujoco); the "
@@ -340,6 +366,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-heatmaps", action="store_true")
     p.add_argument("--confirm", metavar="FILE", default=None,
                    help="results of a confirmation run (run --confirm): mark the gaits stable in both engines")
+    p.add_argument("--criterion", choices=["auto", "trot", "outcome"], default="auto",
+                   help="stable = classified trot by soft_quad_core.gait_class (trot), or outcome ok and "
+                        "--min-speed (outcome); auto: trot when the rows carry the gait-class quantities")
+    p.add_argument("--threshold", action="append", default=[], metavar="NAME=VALUE",
+                   help="a gait_class.Thresholds field for the trot criterion (SI units; default its defaults)")
+    p.add_argument("--title", default=None, help="the report's heading (markdown, default '# Sweep report: FILE')")
+    p.add_argument("--note", default=None, help="a paragraph under the heading (how the results were made)")
     p.add_argument("--print", action="store_true", help="print the markdown report")
     p.set_defaults(func=cmd_report)
 
