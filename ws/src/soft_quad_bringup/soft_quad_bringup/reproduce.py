@@ -374,6 +374,11 @@ def main(argv=None) -> int:
                     help="simulator engine: pybullet (the paper's, default) or mujoco")
     ap.add_argument("--max-distance-time-s", type=float, default=None,
                     help=f"longest run of an energy gait to cover {FIXED_DISTANCE_M:g} m [s] (default 400, quick 15)")
+    ap.add_argument("--rows", type=Path, default=None,
+                    help="also write every run's figures to this JSON file (default: runs/reproduce-rows"
+                         "[-quick][-<engine>].json)")
+    ap.add_argument("--from-rows", type=Path, default=None, metavar="JSON",
+                    help="write the report from the figures of an earlier run (--rows) instead of running")
     ap.add_argument("--out", type=Path, default=None,
                     help="output file (default REPRODUCTION.md at the repo root, REPRODUCTION-mujoco.md for "
                          "mujoco; with --quick runs/reproduce-quick[-mujoco].md)")
@@ -389,6 +394,16 @@ def main(argv=None) -> int:
     max_cover = args.max_distance_time_s or (15.0 if args.quick else 400.0)
     if not (math.isfinite(max_cover) and max_cover > 0):
         ap.error("--max-distance-time-s must be positive")
+    tag = ("-quick" if args.quick else "") + ("" if args.engine == "pybullet" else f"-{args.engine}")
+    rows_path = args.rows or root / "runs" / f"reproduce-rows{tag}.json"
+    if args.from_rows is not None:
+        import json
+        doc = json.loads(args.from_rows.read_text())
+        rows, wall = doc["rows"], doc["wall_s"]
+        text = write_report(rows, out, args.quick, doc["duration_s"], wall, args.engine)
+        print(text)
+        print(f"[reproduce] wrote {out} from {args.from_rows}")
+        return 0
     jobs = plan(args.quick)
     energy_s = min(duration, 5.0) if args.quick else 10.0
     t0 = time.monotonic()
@@ -404,6 +419,10 @@ def main(argv=None) -> int:
             eta = el / i * (len(futs) - i)
             print(f"[reproduce] {i}/{len(futs)} {row['kind']} {row['key']}: "
                   f"{row['trial'].get('outcome')} ({el:.0f} s, ETA {eta:.0f} s)", flush=True)
+    import json
+    rows_path.parent.mkdir(parents=True, exist_ok=True)
+    rows_path.write_text(json.dumps({"rows": rows, "duration_s": duration, "wall_s": time.monotonic() - t0},
+                                    default=str))
     text = write_report(rows, out, args.quick, duration, time.monotonic() - t0, args.engine)
     print(text)
     print(f"[reproduce] wrote {out}")
