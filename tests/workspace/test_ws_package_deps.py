@@ -30,6 +30,7 @@ MODULE_KEYS = {
     "nidaqmx": {"python3-nidaqmx-pip"},
     "dask": {"python3-dask-pip"},
     "distributed": {"python3-distributed-pip"},
+    "dask_jobqueue": {"python3-dask-jobqueue-pip"},
     "optuna": {"python3-optuna-pip"},
     "pyarrow": {"python3-pyarrow-pip"},
     "imageio": {"python3-imageio-pip"},

@@ -3,7 +3,7 @@
 <package format="3">
   <name>soft_quad_sweep</name>
   <version>0.1.0</version>
-  <description>Gait parameter sweeps over the trial API (the paper's Table IV grid), local process pools or a Dask cluster, resumable result files, Table V-style reports with heatmaps, and an Optuna gait optimiser (speed, cost of transport).</description>
+  <description>Gait parameter sweeps over the trial API (the paper's Table IV grid), local process pools, a Dask cluster or Dask workers as SLURM jobs (dask-jobqueue), resumable result files, Table V-style reports with heatmaps, and an Optuna gait optimiser (speed, cost of transport).</description>
   <maintainer email="maintainers@soft-quad.dev">soft_quad maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -22,6 +22,7 @@
        (register it as a rosdep source, see that file's header) -->
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-dask-jobqueue-pip</exec_depend>
   <exec_depend>python3-optuna-pip</exec_depend>
   <exec_depend>python3-pyarrow-pip</exec_depend>
 

@@ -6,6 +6,7 @@ Examples::
     soft_quad_sweep run -o table_iv.parquet               # all cores, resumable
     soft_quad_sweep run -o small.csv --axis rho=0.05,0.06 --axis f=0.8 --fixed D=0.2 --fixed x_d=0.1 --fixed delta_t=.42
     soft_quad_sweep run -o t.parquet --scheduler tcp://10.0.0.5:8786
+    soft_quad_sweep run -o t.parquet --slurm --slurm-jobs 8 --slurm-cores 32 --slurm-walltime 04:00:00
     soft_quad_sweep run -o eq20.csv --delta-t-mode eq20 --k-minus-d 0.3333
     soft_quad_sweep run -o table_iv_mujoco.parquet --engine mujoco      # the grid in minutes
     soft_quad_sweep run -o mj.parquet --engine mujoco --confirm pybullet --report rep/
@@ -106,6 +107,63 @@ def _add_exec_args(p):
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+#: --slurm-* option -> SlurmOptions field
+SLURM_FIELDS = {"slurm_partition": "partition", "slurm_jobs": "jobs", "slurm_cores": "cores",
+                "slurm_memory": "memory", "slurm_walltime": "walltime", "slurm_account": "account",
+                "slurm_prologue": "prologue", "slurm_log_dir": "log_dir",
+                "slurm_interface": "interface"}
+
+
+def _add_slurm_args(p):
+    from .slurm import SlurmOptions
+
+    d = SlurmOptions()
+    s = p.add_argument_group(
+        "SLURM (--slurm: Dask workers as SLURM batch jobs through dask-jobqueue; run on a login "
+        "node or inside an sbatch job; jobs that end are replaced; a rerun resumes)")
+    s.add_argument("--slurm", action="store_true",
+                   help="run the trials on Dask workers submitted with sbatch (one worker process "
+                        "per core, one thread each)")
+    s.add_argument("--slurm-partition", metavar="NAME", default=None,
+                   help="partition of the worker jobs (default: the cluster's default partition)")
+    s.add_argument("--slurm-jobs", type=_positive_int, default=None, metavar="N",
+                   help=f"worker jobs kept running (default {d.jobs})")
+    s.add_argument("--slurm-cores", type=_positive_int, default=None, metavar="N",
+                   help=f"cores per job = worker processes per job (default {d.cores})")
+    s.add_argument("--slurm-memory", metavar="SIZE", default=None,
+                   help="memory per job, e.g. 16GB or 2GiB (default: 2 GiB per core)")
+    s.add_argument("--slurm-walltime", metavar="HH:MM:SS", default=None,
+                   help=f"time limit of each job, SLURM's format (default {d.walltime})")
+    s.add_argument("--slurm-account", metavar="NAME", default=None,
+                   help="account charged (sbatch -A; default: yours)")
+    s.add_argument("--slurm-prologue", metavar="LINE", action="append", default=None,
+                   help="shell line a job runs before its workers start (repeatable; default: "
+                        "source the workspace's scripts/env.sh this command runs from)")
+    s.add_argument("--slurm-log-dir", metavar="DIR", default=None,
+                   help="worker job logs (default: OUTPUT-NAME.slurm-logs/ next to the output)")
+    s.add_argument("--slurm-interface", metavar="IFACE", default=None,
+                   help="network interface the workers reach this client on, e.g. ib0 "
+                        "(default: the host's address)")
+
+
+def slurm_options(args):
+    """The SlurmOptions of ``run``'s arguments (None without --slurm); bad combinations raise GridError."""
+    given = [k for k in SLURM_FIELDS if getattr(args, k, None) is not None]
+    if not args.slurm:
+        if given:
+            raise GridError(f"--{given[0].replace('_', '-')} needs --slurm")
+        return None
+    if args.scheduler:
+        raise GridError("--slurm starts its own scheduler: drop --scheduler")
+    if args.backend is not None:
+        raise GridError("--slurm is a backend of its own: drop --backend")
+    if args.workers is not None:
+        raise GridError("-j/--workers sets local processes; with --slurm use --slurm-jobs and --slurm-cores")
+    from .slurm import SlurmOptions
+    opts = SlurmOptions(**{f: getattr(args, k) for k, f in SLURM_FIELDS.items() if getattr(args, k) is not None})
+    return opts.validate()
+
+
 def build_grid(args) -> GridSpec:
     grid = GridSpec.from_yaml(args.grid) if args.grid else GridSpec.table_iv()
     if args.delta_t_mode or args.k is not None or args.k_minus_d is not None:
@@ -161,12 +219,16 @@ def cmd_run(args) -> int:
     format_for(args.output)  # fail before any work on a bad name
     grid = build_grid(args)
     settings = trial_settings(args)
-    backend = args.backend or ("dask" if args.scheduler else "process")
+    slurm = slurm_options(args)
+    if slurm is not None:
+        from .slurm import require_sbatch
+        require_sbatch()
+    backend = "slurm" if slurm else args.backend or ("dask" if args.scheduler else "process")
     if args.scheduler and backend != "dask":
         raise GridError("--scheduler needs --backend dask (or no --backend)")
-    print(f"sweep: {describe_grid(grid)} -> {args.output} ({backend}"
-          f"{', ' + args.scheduler if args.scheduler else ''}); trial {settings['duration_s']} s",
-          file=sys.stderr, flush=True)
+    where = f", {args.scheduler}" if args.scheduler else f", {slurm.describe()}" if slurm else ""
+    print(f"sweep: {describe_grid(grid)} -> {args.output} ({backend}{where}); "
+          f"trial {settings['duration_s']} s", file=sys.stderr, flush=True)
     if args.confirm_top is not None and not args.confirm:
         raise GridError("--confirm-top needs --confirm ENGINE")
     confirm_out = None
@@ -181,7 +243,7 @@ def cmd_run(args) -> int:
               file=sys.stderr)
         return 1
     run_kw = dict(backend=backend, workers=args.workers, scheduler=args.scheduler,
-                  progress=not args.no_progress, mp_context=args.mp_context)
+                  progress=not args.no_progress, mp_context=args.mp_context, slurm=slurm)
     summary = run_sweep(grid.points(), settings, args.output, limit=args.limit, **run_kw)
     print(summary.text())
     if summary.interrupted:
@@ -312,6 +374,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_grid_args(p)
     _add_trial_args(p)
     _add_exec_args(p)
+    _add_slurm_args(p)
     p.add_argument("-o", "--output", required=True, metavar="FILE",
                    help="results: NAME.csv (one file) or NAME.parquet (a directory of parts); "
                         "an existing file is resumed")

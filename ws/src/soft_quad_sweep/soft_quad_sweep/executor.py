@@ -1,4 +1,4 @@
-"""Run many trials: serial, a local process pool, or a Dask cluster.
+"""Run many trials: serial, a local process pool, a Dask cluster, or Dask workers as SLURM jobs.
 
 All backends share one loop: keep at most ``max_in_flight`` trials submitted,
 write each row to the result file the moment it comes back, update the progress
@@ -129,12 +129,14 @@ def run_sweep(points: Iterable[dict], settings: dict, output, backend: str = "pr
               workers: int | None = None, scheduler: str | None = None, progress: bool = True,
               max_in_flight: int | None = None, limit: int | None = None,
               on_row: Callable[[dict], None] | None = None, mp_context: str | None = None,
-              writer_kwargs: dict | None = None) -> SweepSummary:
+              writer_kwargs: dict | None = None, slurm=None) -> SweepSummary:
     """Evaluate ``points`` and stream rows to ``output`` (resuming it).
 
     backend: ``serial`` | ``process`` (default; ``workers`` processes, default
     all cores) | ``dask`` (``scheduler`` = ``tcp://host:port`` of a running
-    cluster, or None for a LocalCluster of ``workers`` processes on 127.0.0.1).
+    cluster, or None for a LocalCluster of ``workers`` processes on 127.0.0.1) |
+    ``slurm`` (Dask workers as SLURM batch jobs, ``slurm`` = a
+    :class:`soft_quad_sweep.slurm.SlurmOptions`; jobs that end are replaced).
     ``limit``: run at most this many of the remaining trials (then stop).
     """
     t0 = time.monotonic()
@@ -146,6 +148,12 @@ def run_sweep(points: Iterable[dict], settings: dict, output, backend: str = "pr
     max_in_flight = max_in_flight or 2 * workers
     writer = open_writer(output, **(writer_kwargs or {}))
     bar = _progress(total, skipped, progress)
+
+    def log(msg):
+        if bar is not None:
+            bar.write(msg, file=sys.stderr)
+        else:
+            print(msg, file=sys.stderr, flush=True)
     outcomes = collections.Counter()
     reasons = collections.Counter()
 
@@ -174,8 +182,13 @@ def run_sweep(points: Iterable[dict], settings: dict, output, backend: str = "pr
                 _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context)
             elif backend == "dask":
                 _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop)
+            elif backend == "slurm":
+                if slurm is None:
+                    raise ValueError("backend 'slurm' needs slurm=SlurmOptions(...)")
+                _run_dask(todo, settings, workers, None, max_in_flight, handle, stop,
+                          slurm=slurm, output=output, log=log)
             else:
-                raise ValueError(f"unknown backend {backend!r} (serial, process, dask)")
+                raise ValueError(f"unknown backend {backend!r} (serial, process, dask, slurm)")
             summary.interrupted = stop.flag
     except KeyboardInterrupt:
         summary.interrupted = True
@@ -190,12 +203,63 @@ def run_sweep(points: Iterable[dict], settings: dict, output, backend: str = "pr
 
 
 def _progress(total, initial, enabled):
+    """A tqdm bar on a terminal; in a log file (batch jobs, pipes) a progress line every LOG_EVERY_S."""
     if not enabled:
         return None
+    if not sys.stderr.isatty():
+        return LineProgress(total, initial)
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit="trial", dynamic_ncols=True, smoothing=0.05,
                 file=sys.stderr, mininterval=0.5)
+
+
+#: seconds between two progress lines of LineProgress
+LOG_EVERY_S = 30.0
+
+
+class LineProgress:
+    """tqdm's update/set_postfix_str/write/close as plain lines for a log file:
+    ``progress: 120/6125 trials (2.0 %), 0.45 trials/s, ETA 3h42m; ok:100 fell:20``."""
+
+    def __init__(self, total, initial, every_s=None):
+        self.total, self.n, self.initial = total, initial, initial
+        self.every_s = LOG_EVERY_S if every_s is None else every_s
+        self.t0 = self._last = time.monotonic()
+        self.postfix = ""
+
+    def update(self, k=1):
+        self.n += k
+        now = time.monotonic()
+        if now - self._last >= self.every_s:
+            self._last = now
+            self._print(now)
+
+    def set_postfix_str(self, s, refresh=True):
+        self.postfix = s
+
+    @staticmethod
+    def write(msg, file=None):
+        print(msg, file=file or sys.stderr, flush=True)
+
+    def close(self):
+        self._print(time.monotonic())
+
+    def _print(self, now):
+        ran, dt = self.n - self.initial, now - self.t0
+        rate = ran / dt if dt > 0 else 0.0
+        left = self.total - self.n
+        eta = f", ETA {_hms(left / rate)}" if rate > 0 and left > 0 else ""
+        pct = 100.0 * self.n / self.total if self.total else 100.0
+        tail = f"; {self.postfix}" if self.postfix else ""
+        print(f"progress: {self.n}/{self.total} trials ({pct:.1f} %), {rate:.2f} trials/s{eta}{tail}",
+              file=sys.stderr, flush=True)
+
+
+def _hms(s):
+    s = int(round(s))
+    h, m = divmod(s // 60, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s % 60:02d}s"
 
 
 def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, max_retries=2):
@@ -285,23 +349,38 @@ def _run_pool(todo, settings, workers, max_in_flight, handle, stop, mp_context, 
             pool.shutdown(wait=True)
 
 
-def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop):
-    from distributed import Client, LocalCluster, as_completed
+def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop,
+              slurm=None, output=None, log=None):
+    """Dask: a LocalCluster, the cluster at ``scheduler``, or (``slurm``) workers as SLURM jobs.
 
-    cluster = None
-    if scheduler:
-        client = Client(scheduler, timeout="30s")
-    else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
-        client = Client(cluster)
-    try:
-        nworkers = max(1, len(client.scheduler_info().get("workers", {})))
-        max_in_flight = max(max_in_flight, 2 * nworkers)
+    The loop wakes every 0.5 s even when no trial finishes, so a stop signal
+    is honoured at once and the SLURM jobs are looked after."""
+    import contextlib
+
+    from distributed import Client, LocalCluster
+    from distributed import wait as dask_wait
+
+    with contextlib.ExitStack() as stack:
+        keeper = None
+        if slurm is not None:
+            from .slurm import SlurmWorkers
+            keeper = stack.enter_context(SlurmWorkers(slurm, output, log=log))
+            client = keeper.client
+            nworkers = slurm.jobs * slurm.cores
+        else:
+            if scheduler:
+                client = Client(scheduler, timeout="30s")
+            else:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None)
+                stack.callback(cluster.close)
+                client = Client(cluster)
+            stack.callback(client.close)
+            nworkers = len(client.scheduler_info().get("workers", {}))
+        max_in_flight = max(max_in_flight, 2 * max(1, nworkers))
         it = iter(todo)
         meta = {}   # future key -> (index, key, point)
         live = {}   # future key -> future, submitted and not yet handled
-        ac = as_completed()
 
         def submit_one():
             nxt = next(it, None)
@@ -312,28 +391,29 @@ def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop):
                                 key=f"soft_quad_trial-{key}-{time.monotonic_ns()}")
             meta[fut.key] = nxt
             live[fut.key] = fut
-            ac.add(fut)
             return True
 
         for _ in range(max_in_flight):
             if not submit_one():
                 break
-        for fut in ac:
-            i, key, p = meta.pop(fut.key)
-            live.pop(fut.key, None)
+        while live and not stop.flag:
             try:
-                row = fut.result()
-            except Exception as e:
-                row = dict(p, index=i, key=key, outcome="error",
-                           message=f"dask task failed: {type(e).__name__}: {e}")
-            handle(row)
-            fut.release()
-            if stop.flag:
-                break
-            submit_one()
+                done, _ = dask_wait(list(live.values()), timeout=0.5, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = ()
+            for fut in done:
+                i, key, p = meta.pop(fut.key)
+                live.pop(fut.key, None)
+                try:
+                    row = fut.result()
+                except Exception as e:
+                    row = dict(p, index=i, key=key, outcome="error",
+                               message=f"dask task failed: {type(e).__name__}: {e}")
+                handle(row)
+                fut.release()
+                if not stop.flag:
+                    submit_one()
+            if keeper is not None and not stop.flag and live and not keeper.poll():
+                stop.flag = True   # SLURM jobs keep ending: stop; a rerun resumes
         if live:
             client.cancel(list(live.values()))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
