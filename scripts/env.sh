@@ -25,9 +25,9 @@ if [ -z "${SOFT_QUAD_ENV_NO_WS:-}" ] && [ -f "$_sq_root/ws/install/setup.bash" ]
   # shellcheck disable=SC1091
   source "$_sq_root/ws/install/setup.bash"
 fi
-# The offline command-line tools (analysis, sweeps) on PATH; the nodes are
+# The offline command-line tools (analysis, sweeps, the sim's `soft_quad_sim urdf`) on PATH; the nodes are
 # started with `ros2 run` on a full install, or scripts/run.sh here.
-for _sq_tool in soft_quad_analysis soft_quad_sweep; do
+for _sq_tool in soft_quad_analysis soft_quad_sweep soft_quad_sim; do
   _sq_dir="$_sq_root/ws/install/$_sq_tool/lib/$_sq_tool"
   case ":$PATH:" in *":$_sq_dir:"*) ;; *) [ -d "$_sq_dir" ] && export PATH="$_sq_dir:$PATH" ;; esac
 done

@@ -11,6 +11,8 @@
 #     message packages come from /opt/ros, and only the Python packages that
 #     apt/rosdep do not provide are pip-installed (requirements-ros-system.txt).
 #     Run `rosdep install --from-paths ws/src -y --ignore-src` first there.
+#     Workspace packages that only stand in for a ROS package (ws/src/tf2_msgs)
+#     are not built where that ROS has the real one (scripts/ws_fallbacks.py).
 #   * otherwise (this kind of machine: no ROS apt repository): ROS 2 Jazzy
 #     comes from the PyPI wheels pinned in requirements.lock, and the CMake
 #     files of those wheels, which name the paths they were built with
@@ -84,9 +86,13 @@ src_hash=$( (cd "$ROOT/ws/src" && find . -type f ! -name '*.pyc' ! -path '*/__py
             | sort -z | xargs -0 sha256sum; echo "$MODE") | sha256sum | cut -d' ' -f1)
 if [ "${SOFT_QUAD_FORCE_BUILD:-0}" = 1 ] || [ ! -f "$ROOT/ws/install/setup.bash" ] \
    || [ "$(cat "$ROOT/ws/.soft_quad-build" 2>/dev/null)" != "$src_hash" ]; then
-  log "colcon build of ws/ (log: ws/log/latest_build)"
+  # stand-in packages (ws/src/tf2_msgs) are not built where the ROS in use has the real one
+  if [ $MODE = system ]; then ros_prefix=/opt/ros/jazzy; else ros_prefix="$VENV"; fi
+  skip=$("$VPY" "$ROOT/scripts/ws_fallbacks.py" "$ROOT/ws/src" "$ros_prefix") || die "scripts/ws_fallbacks.py failed"
+  log "colcon build of ws/ (log: ws/log/latest_build)${skip:+; skipped, provided by $ros_prefix: $skip}"
+  # shellcheck disable=SC2086
   if ! (cd "$ROOT/ws" && colcon build --symlink-install --event-handlers console_direct- \
-          --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VPY" > "$ROOT/ws/.colcon-build.log" 2>&1); then
+          ${skip:+--packages-skip $skip} --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VPY" > "$ROOT/ws/.colcon-build.log" 2>&1); then
     tail -n 40 "$ROOT/ws/.colcon-build.log" >&2
     die "colcon build failed (full log: ws/.colcon-build.log, ws/log/latest_build)"
   fi

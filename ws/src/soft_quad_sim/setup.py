@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim = soft_quad_sim.sim_node:main',
+            'soft_quad_sim = soft_quad_sim.cli:main',
         ],
     },
 )

@@ -27,6 +27,7 @@ the public methods of :class:`SimEngine`:
 ``foot_contacts()``               ground contact and normal force per limb
 ``body_contact()``                body module or a coupler on the floor
 ``joint_states()``                names, angles, velocities of the 40 joints
+``link_poses()``                  pose of every URDF link (world), ``link_names`` order
 ``sample()``                      all of the above a trial records, one call
 ``apply_tip_moment(...)``         external moment on a module's tip, one step
 ``render_rgb(w, h)``              headless RGB frame of a following camera
@@ -97,6 +98,7 @@ class SimEngine(abc.ABC):
         self._steps = 0
         self._n = self.config.discs_per_module
         self._joint_names = M.joint_names(self.config)
+        self._link_tree = M.link_tree(self.config)
         lag = self.config.actuator_lag_s
         #: exact discretisation of the first-order actuator lag (1 = no lag)
         self._lag_alpha = 1.0 if lag <= 0 else 1.0 - math.exp(-self.time_step_s / lag)
@@ -115,6 +117,16 @@ class SimEngine(abc.ABC):
     @property
     def joint_names(self) -> list[str]:
         return list(self._joint_names)
+
+    @property
+    def link_names(self) -> list[str]:
+        """The URDF's links (:func:`soft_quad_sim.model.link_tree` order): the rows of :meth:`link_poses`."""
+        return [name for name, _ in self._link_tree]
+
+    @property
+    def link_parents(self) -> list[str]:
+        """Parent link of each of :attr:`link_names` in the URDF ('' for base_link)."""
+        return [parent for _, parent in self._link_tree]
 
     @property
     def step_count(self) -> int:
@@ -269,6 +281,14 @@ class SimEngine(abc.ABC):
     @abc.abstractmethod
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         """(names, angles [rad], velocities [rad/s]) of the 40 joints, module-major."""
+
+    @abc.abstractmethod
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (L, 3) and quaternions (L, 4; x, y, z, w) of the URDF link frames in the world.
+
+        Rows in :attr:`link_names` order; a link frame is the URDF's (a disc's
+        at its proximal joint), the engine's state after the last step.
+        """
 
     @abc.abstractmethod
     def apply_tip_moment(self, module: int, moment_local, react_on_base: bool = False) -> None:

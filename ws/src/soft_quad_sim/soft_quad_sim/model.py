@@ -226,6 +226,29 @@ def colliding_discs(cfg: SimConfig, module: int) -> list[int]:
     return [n - 2, n - 1]
 
 
+def link_tree(cfg: SimConfig) -> list[tuple[str, str]]:
+    """(link, parent link) of every link of :func:`build_urdf`, in its order; the root's parent is ''.
+
+    Root ``base_link`` (front coupler), then FR, FL and B's discs, ``back_coupler``
+    (fixed to B's last disc), BL's and BR's discs.
+    """
+    n = cfg.discs_per_module
+    out = [("base_link", "")]
+
+    def chain(j, parent):
+        name = MODULE_NAMES[j]
+        for k in range(n):
+            out.append((f"{name}_disc{k}", parent if k == 0 else f"{name}_disc{k - 1}"))
+
+    chain(FR, "base_link")
+    chain(FL, "base_link")
+    chain(B, "base_link")
+    out.append(("back_coupler", f"B_disc{n - 1}"))
+    chain(BL, "back_coupler")
+    chain(BR, "back_coupler")
+    return out
+
+
 def build_urdf(cfg: SimConfig) -> str:
     """URDF text of the quadruped (root link ``base_link`` = front coupler)."""
     cfg.validate()

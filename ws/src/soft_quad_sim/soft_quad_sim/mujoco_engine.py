@@ -122,6 +122,9 @@ class MuJoCoSim(SimEngine):
                                      for j in M.LIMBS])
         self._tip_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{M.MODULE_NAMES[j]}_disc{self._n - 1}")
                             for j in range(5)]
+        self._link_bodies = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, nm) for nm in self.link_names])
+        if (self._link_bodies < 0).any():
+            raise RuntimeError("a URDF link has no MJCF body of the same name")
         # module of every geom: 0..4 = FR, FL, BL, BR, B; -1 = a coupler; -2 = the floor
         self._geom_module = np.full(m.ngeom, -2, dtype=int)
         for g in range(m.ngeom):
@@ -283,6 +286,12 @@ class MuJoCoSim(SimEngine):
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         d = self._d
         return list(self._joint_names), d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy()
+
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self._d
+        self._kinematics()
+        b = self._link_bodies
+        return d.xpos[b].copy(), d.xquat[b][:, [1, 2, 3, 0]]
 
     def _contacts(self) -> list[tuple[int, int]]:
         """(contact index, module) of every current contact of a robot geom with the floor (module: see __init__)."""

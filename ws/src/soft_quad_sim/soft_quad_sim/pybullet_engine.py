@@ -164,6 +164,10 @@ class PyBulletSim(SimEngine):
             if link == "back_coupler":
                 self._back_coupler = i
         self._idx = [by_name[nm] for nm in self._joint_names]
+        link_index = {p.getJointInfo(self._robot, i, physicsClientId=c)[12].decode(): i
+                      for i in range(p.getNumJoints(self._robot, physicsClientId=c))}
+        #: PyBullet link index of every link but the base (link_names[1:])
+        self._link_idx = [link_index[nm] for nm in self.link_names[1:]]
         n = self._n
         self._tips = [self._idx[j * n + n - 1] for j in M.LIMBS]
         self._seg = cfg.module_length_m / n
@@ -334,6 +338,14 @@ class PyBulletSim(SimEngine):
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         st = self._p.getJointStates(self._robot, self._idx, physicsClientId=self._cid)
         return (list(self._joint_names), np.array([s[0] for s in st]), np.array([s[1] for s in st]))
+
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        p, c = self._p, self._cid
+        base_pos, base_orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        states = p.getLinkStates(self._robot, self._link_idx, computeForwardKinematics=1, physicsClientId=c)
+        pos = np.array([base_pos] + [s[4] for s in states])
+        orn = np.array([base_orn] + [s[5] for s in states])
+        return pos, orn
 
     def _contact_points(self):
         return self._p.getContactPoints(bodyA=self._robot, bodyB=self._plane, physicsClientId=self._cid)

@@ -10,7 +10,20 @@ Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 every physics step) and whenever the sim waits for a command, and every
 ``state_every_n_steps`` steps ``odom`` (nav_msgs/Odometry, odom -> base_link,
 REP-105; twist in base_link), ``joint_states`` (sensor_msgs/JointState) and
-``foot_contacts`` (soft_quad_msgs/FootContacts). Node-private service
+``foot_contacts`` (soft_quad_msgs/FootContacts).
+
+Robot model for RViz and Foxglove: ``robot_description`` (std_msgs/String,
+reliable, transient-local, depth 1, as robot_state_publisher offers it), the
+URDF the engine was built from (:func:`soft_quad_sim.model.build_urdf`),
+published once at start-up; ``/tf`` (tf2_msgs/TFMessage) with ``odom ->
+base_link`` and every other URDF link in its URDF parent's frame, at the
+state's stamps whenever sim time crosses a multiple of ``tf_period_s``
+(default 1/30 s: 30 Hz of sim time, every second odom message; 0 = off).
+The link poses are the engine's own (``SimEngine.link_poses``), one call and
+a few numpy operations per message, serialised into a pre-built CDR
+template (:class:`soft_quad_core.tfmsg.TfMessageTemplate`).
+
+Node-private service
 ``~/reset`` (std_srvs/Trigger; ``/sim/reset`` for the default node name, like
 energy_monitor's ``energy_monitor/reset``) puts the robot back into its start pose; the clock keeps
 running forward (other nodes on use_sim_time never see time jump back).
@@ -60,11 +73,14 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from soft_quad_core.frames import parent_indices, relative_to_parents
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import EventTrace
 from soft_quad_msgs.msg import FootContacts, LimbCurves
@@ -72,6 +88,11 @@ from soft_quad_msgs.msg import FootContacts, LimbCurves
 from .config import SimConfig
 from .engine import SimError, make_engine, quat_to_matrix, validate_curves
 from .lockstep import CommandSchedule, Pacer, SimProfile
+from .model import build_urdf
+
+#: QoS of robot_description: what robot_state_publisher offers (a late subscriber still gets it)
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _stamp(t: float):
@@ -117,6 +138,9 @@ class SimNode(Node):
                 0.0, 1.0, read_only=True)
         declare(self, "trace_path", "", "write a CSV of every /clock, command and wait with its CLOCK_MONOTONIC "
                 "time here at exit ('' = off; benchmarks/graph_speed.py)", read_only=True)
+        declare(self, "tf_period_s", 1.0 / 30.0,
+                "publish /tf (odom -> base_link and every link) when sim time crosses a multiple of this, "
+                "with the state messages of that step [s]; 0 = no /tf", 0.0, 10.0, read_only=True)
         declare(self, "record_path", "", "write a video/GIF of the run here ('' = off)", read_only=True)
         declare(self, "record_fps", 15.0, "video frames per simulated second", 1.0, 60.0)
         declare(self, "record_width", 320, "video width [px]", 16, 1920)
@@ -173,6 +197,20 @@ class SimNode(Node):
         self._fc_msg = FootContacts()
         self._fc_msg.header.frame_id = "base_link"
         self._sub_curves = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000)
+        self.pub_description = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
+        self.pub_description.publish(String(data=build_urdf(cfg)))
+        self.tf_period_s = float(gp("tf_period_s").value)
+        self._tf_index = -1
+        self.pub_tf = None
+        if self.tf_period_s > 0:
+            from tf2_msgs.msg import TFMessage
+
+            from soft_quad_core.tfmsg import TfMessageTemplate
+            self.pub_tf = self.create_publisher(TFMessage, "/tf", 100)
+            names = self.sim.link_names
+            parents = self.sim.link_parents
+            self._tf_parent_idx = parent_indices(names, parents)
+            self._tf_template = TfMessageTemplate(["odom"] + parents[1:], names)
         self.create_service(Trigger, "~/reset", self._on_reset)
 
         self.writer = None
@@ -441,6 +479,22 @@ class SimNode(Node):
         fc.in_contact = [bool(x) for x in c]
         fc.normal_force = _f64(f)
         self.pub_fc.publish(fc)
+        if self.pub_tf is not None:
+            k = math.floor(self.sim_time / self.tf_period_s + 1e-6)
+            if k > self._tf_index:
+                self._tf_index = k
+                self._publish_tf()
+
+    def _publish_tf(self) -> None:
+        """odom -> base_link and every link in its parent's frame, stamped with this step's sim time."""
+        pos, quat = self.sim.link_poses()
+        rel_p, rel_q = relative_to_parents(pos, quat, self._tf_parent_idx)
+        try:
+            raw = self._tf_template.serialize(int(round(self.sim_time * 1e9)), rel_p, rel_q)
+        except ValueError as e:
+            self._warn_throttled(f"/tf not published: {e}")
+            return
+        self.pub_tf.publish(raw)
 
     # -- recording -----------------------------------------------------------
     def _open_writer(self):
