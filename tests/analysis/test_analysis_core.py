@@ -220,6 +220,56 @@ def test_plot_pngs(straight_bag, tmp_path):
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 5000
 
 
+def test_plots_read_as_a_user_reads_them(tmp_path, ts, monkeypatch):
+    """speed_power: mean-speed lines, the power axis clipped above a start-up spike (and the peak
+    named); pressures: one panel per module, one colour per PMA, a flat supply in the title;
+    every legend beside its axes, not over the data."""
+    import matplotlib.figure
+
+    figs = {}
+    save = matplotlib.figure.Figure.savefig
+
+    def keep(self, path, *a, **k):
+        figs[os.path.basename(str(path))] = self
+        return save(self, path, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, 'savefig', keep)
+    s = S.straight_run(ts)
+    # inflating from vented: 40x the walking flow for the first 0.3 s
+    s['supply/flow'] = [(t, S.flow_msg(ts, t, 4e-3 if t < 0.3 else 1e-4)) for t, _ in s['supply/flow']]
+    Pma = ts.types['soft_quad_msgs/msg/PmaPressures']
+    s['pma_pressures'] = [(t, Pma(S.header(ts, t, 'pma'), np.array(
+        [1e4 * (1 + i) * (1 + math.sin(t + j)) for j in range(5) for i in range(3)], dtype=float)))
+        for t in np.arange(0, 10, 0.05)]
+    s['limb_curves'] = [(t, S.limb_msg(ts, t, (0.8 * t) % 1.0, [((0.8 * t) % 1.0) < 0.2] * 4))
+                        for t in np.arange(0, 10, 0.01)]
+    bag = S.write_bag(tmp_path / 'spike', s)
+    assert cli_main(['plot', str(bag), '-o', str(tmp_path / 'p')]) == 0
+    sp = figs['speed_power.png']
+    speed_ax, power_ax = sp.axes[:2]
+    labels = [ln.get_label() for ln in speed_ax.lines]
+    assert any(x.startswith('mean path-length speed 40.0 cm/s') for x in labels), labels
+    assert any(x.startswith('net speed') for x in labels), labels
+    steady_w = 325000.0 * 1e-4
+    peak_w = 325000.0 * 4e-3
+    top = power_ax.get_ylim()[1]
+    assert steady_w < top < 0.2 * peak_w, (top, steady_w, peak_w)
+    assert any('axis clipped' in t.get_text() and f'peak {peak_w:.0f} W' in t.get_text() for t in power_ax.texts)
+    pr = figs['pressures.png']
+    assert len(pr.axes) == 5                           # FR, FL, BL, BR, B; the flat supply is in the title
+    assert 'supply 325 kPa gauge throughout' in pr.axes[0].get_title()
+    for ax in pr.axes:
+        colours = [ln.get_color() for ln in ax.lines]
+        assert len(colours) == 3 and len(set(colours)) == 3, colours
+    for name in ('speed_power.png', 'limb_curves.png', 'pressures.png'):
+        fig = figs[name]
+        fig.canvas.draw()
+        legends = [(ax, ax.get_legend()) for ax in fig.axes if ax.get_legend() is not None]
+        assert legends, name
+        for ax, leg in legends:      # beside the axes: the legend's left edge right of the axes
+            assert leg.get_window_extent().x0 >= ax.get_window_extent().x1 - 1, name
+
+
 def test_cli_module_and_console_script(straight_bag, tmp_path):
     import sqtest
     out = subprocess.run([sys.executable, '-m', 'soft_quad_analysis', 'summary', str(straight_bag), '--json'],

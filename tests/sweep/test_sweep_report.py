@@ -93,3 +93,38 @@ def test_bounds_beyond_a_small_grid_are_not_tested_not_different(tmp_path):
     assert "D: low bound not tested (stable up to the grid's lowest value 0.2; paper 0.1)" in texts
     assert not any("vs paper 0.08" in t for t in texts)
     assert rep["heatmaps"] == ["heatmap_stride_radius_m__duty_cycle.png"]
+
+
+def test_heatmap_speaks_cm_s_with_readable_labels_and_labelled_colour_bars(tmp_path, monkeypatch):
+    """The heatmaps as a reader sees them: speeds in cm/s with one decimal, lengths in cm, tick and
+    axis labels at a readable size, each colour bar labelled with its quantity and unit."""
+    import matplotlib.figure
+
+    figs = []
+    save = matplotlib.figure.Figure.savefig
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda self, *a, **k: (figs.append(self),
+                                                                                      save(self, *a, **k)))
+    rows = [dict(stride_radius_m=r, duty_cycle=d, x_d_m=0.1, frequency_hz=0.8, delta_t_s=0.42,
+                 key=f"k{i}{j}", index=2 * i + j, outcome="ok", mean_speed_mps=0.0456 + 0.01 * i, fell=False)
+            for i, r in enumerate((0.05, 0.06)) for j, d in enumerate((0.2, 0.4))]
+    out = tmp_path / "r.csv"
+    storage.write_rows(out, rows)
+    make_report(out, tmp_path / "rep", heatmaps=True)
+    assert len(figs) == 1
+    fig = figs[0]
+    main_axes = [a for a in fig.axes if a.get_title()]
+    bars = [a for a in fig.axes if not a.get_title()]
+    assert len(main_axes) == 2 and len(bars) == 2
+    assert {b.get_ylabel() for b in bars} == {"fraction stable [-]", "best stable speed [cm/s]"}
+    assert all(b.yaxis.label.get_fontsize() >= 10 for b in bars)
+    speed_ax = next(a for a in main_axes if a.get_title() == "best stable speed")
+    cells = sorted(t.get_text() for t in speed_ax.texts)
+    assert cells == ["4.6", "4.6", "5.6", "5.6"], cells          # cm/s, not 0.05 m/s
+    for ax in main_axes:
+        assert ax.get_xlabel().endswith("[cm]") or ax.get_ylabel().endswith("[cm]"), (ax.get_xlabel(),
+                                                                                       ax.get_ylabel())
+        assert ax.xaxis.label.get_fontsize() >= 10 and ax.yaxis.label.get_fontsize() >= 10
+        ticks = [t for t in ax.get_xticklabels() + ax.get_yticklabels() if t.get_text()]
+        assert ticks and all(t.get_fontsize() >= 10 for t in ticks)
+    rho_ticks = [t.get_text() for t in speed_ax.get_xticklabels() + speed_ax.get_yticklabels()]
+    assert "5" in rho_ticks and "6" in rho_ticks                  # rho in cm
