@@ -46,7 +46,7 @@ def step_cost_us(cfg, n=1000):
         t0 = time.process_time()
         sim.step(n)
         total = (time.process_time() - t0) / n * 1e6
-        prof = cProfile.Profile()
+        prof = cProfile.Profile(time.process_time)     # CPU time, as the total above
         prof.enable()
         sim.step(n)
         prof.disable()

@@ -225,7 +225,7 @@ def gait_energy(gait, duration_s: float, dt: float = 0.01, supply=None, calibrat
     Returns energy_j, mean_power_w, duration_s, air_anr_m3, peak_flow_m3s.
     """
     from .kinetostatics import DEFAULT_CALIBRATION, curves_to_pressures, pma_lengths_from_curves
-    from .safety import check_pressures
+    from .safety import check_pressures, clamp_pressure_table
     from .supply import SupplyConfig, SupplyModel
 
     duration_s, dt = float(duration_s), float(dt)
@@ -245,14 +245,14 @@ def gait_energy(gait, duration_s: float, dt: float = 0.01, supply=None, calibrat
         supply.settle(check_pressures(p[0], cal.ceiling_pa, cal.hard_max_pa).pressures_pa, lengths[0])
     s = supply.state
     integ.add(0.0, s.supply_pressure_pa, 0.0)
+    cmd = clamp_pressure_table(p, cal.ceiling_pa, cal.hard_max_pa)
+    ps, flow = supply.step_series(cmd, dt, lengths)
     air = 0.0
     peak = 0.0
-    for k in range(n):
-        cmd = check_pressures(p[k], cal.ceiling_pa, cal.hard_max_pa).pressures_pa
-        s = supply.step(cmd, dt, lengths[k])
-        integ.add((k + 1) * dt, s.supply_pressure_pa, s.supply_flow_m3s)
-        air += s.supply_flow_m3s * dt
-        peak = max(peak, s.supply_flow_m3s)
+    for k, (pk, qk) in enumerate(zip(ps.tolist(), flow.tolist())):
+        integ.add((k + 1) * dt, pk, qk)
+        air += qk * dt
+        peak = max(peak, qk)
     return {"energy_j": integ.energy_j, "mean_power_w": integ.mean_power_w,
             "duration_s": n * dt, "air_anr_m3": air, "peak_flow_m3s": peak,
             "convention": convention}

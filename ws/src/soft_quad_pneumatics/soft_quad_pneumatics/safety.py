@@ -87,6 +87,23 @@ def check_pressures(pressures_pa, ceiling_pa, hard_max_pa) -> SafetyResult:
     return SafetyResult(v, p, False, reason, clamped)
 
 
+def clamp_pressure_table(pressures_pa, ceiling_pa, hard_max_pa) -> np.ndarray:
+    """``check_pressures(row).pressures_pa`` of every row of an (n, 15) table, at once.
+
+    A row with a non-finite value vents (zeros), like a single command;
+    an unusable ceiling vents every row. The table must be (n, 15).
+    """
+    p = np.asarray(pressures_pa, dtype=float)
+    if p.ndim != 2 or p.shape[1] != NUM_CHANNELS:
+        raise ValueError(f"expected an (n, {NUM_CHANNELS}) pressure table, got shape {p.shape}")
+    ceil = effective_ceiling_pa(ceiling_pa, hard_max_pa)
+    if not math.isfinite(ceil):
+        return np.zeros_like(p)
+    ok = np.all(np.isfinite(p), axis=1)
+    out = np.clip(np.where(ok[:, None], p, 0.0), 0.0, ceil)
+    return out
+
+
 def safe_voltages(pressures_pa, ceiling_pa, hard_max_pa) -> np.ndarray:
     """Pressure command (15,) [Pa gauge] -> regulator voltages (15,) in [0, V(ceiling)].
 

@@ -108,6 +108,64 @@ class SupplyModel:
             ln = np.where(np.isfinite(ln), np.maximum(ln, 0.0), c.pma_rest_length_m)
         return c.pma_bore_area_m2 * ln + c.tube_volume_m3
 
+    def step_series(self, targets_pa, dt: float, pma_lengths_m=None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` over a table: row k of ``targets_pa`` (n, 15) held over step k.
+
+        The same model as n calls of :meth:`step` (the same state afterwards,
+        to rounding of the exponential), without building n states: returns
+        (supply pressure (n,) [Pa gauge], supply flow (n,) [m^3/s ANR]) after
+        each step.
+        """
+        c = self.config
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        tgt = np.asarray(targets_pa, dtype=float).reshape(-1, NUM_PMAS)
+        tgt = np.where(np.isfinite(tgt), tgt, 0.0)
+        n = len(tgt)
+        if pma_lengths_m is None:
+            vols = np.repeat(self._volume(None)[None, :], n, axis=0)
+        else:
+            ln = np.asarray(pma_lengths_m, dtype=float).reshape(n, NUM_PMAS)
+            ln = np.where(np.isfinite(ln), np.maximum(ln, 0.0), c.pma_rest_length_m)
+            vols = c.pma_bore_area_m2 * ln + c.tube_volume_m3
+        fill = 1.0 - np.exp(-dt / np.full(NUM_PMAS, c.tau_fill_s))
+        exhaust = 1.0 - np.exp(-dt / np.full(NUM_PMAS, c.tau_exhaust_s))
+        pa, ps0, droop, dead = c.atmospheric_pressure_pa, c.supply_pressure_pa, c.droop_pa_per_m3s, c.dead_time_s
+        # targets still in the dead time from earlier calls come first, then this table's rows
+        pending = list(self._delay)
+        given = [t for t, _ in pending]
+        rows = [r for _, r in pending]
+        t = self._t
+        for _ in range(n):
+            given.append(t)
+            t += dt
+        self._delay.clear()
+        ps_out, flow_out = np.empty(n), np.empty(n)
+        p, vol, ps, delayed = self._p, self._vol, self._ps, self._delayed_target
+        t = self._t
+        nxt = 0                               # next not-yet-effective entry of given / rows + tgt
+        npend = len(pending)
+        for k in range(n):
+            t_new = t + dt
+            while nxt <= npend + k and given[nxt] + dead <= t_new - 1e-12:
+                delayed = rows[nxt] if nxt < npend else tgt[nxt - npend]
+                nxt += 1
+            eff = np.clip(delayed, 0.0, ps)
+            p_new = p + (eff - p) * np.where(eff > p, fill, exhaust)
+            v_new = vols[k]
+            anr = np.maximum((p_new + pa) * v_new - (p + pa) * vol, 0.0).sum() / P_ANR_PA
+            flow = float(anr / dt)
+            ps = max(0.0, ps0 - droop * flow)
+            ps_out[k], flow_out[k] = ps, flow
+            p, vol, t = p_new, v_new, t_new
+        for j in range(nxt, npend + n):
+            self._delay.append((given[j], (rows[j] if j < npend else tgt[j - npend]).copy()))
+        self._p, self._vol, self._ps, self._t = p, vol.copy(), ps, t
+        self._delayed_target = np.array(delayed, dtype=float)
+        self._flow = float(flow_out[-1]) if n else self._flow
+        return ps_out, flow_out
+
     def step(self, target_pa, dt: float, pma_length_m=None) -> SupplyState:
         """Advance by ``dt`` [s] with gauge targets (15,); returns the new state.
 

@@ -77,6 +77,8 @@ if mujoco.get_mju_user_warning() is None:
     mujoco.set_mju_user_warning(_keep_warning)
 
 _MODEL_CACHE: dict[str, mujoco.MjModel] = {}
+#: numpy's clip ufunc (np.clip adds a Python wrapper per call; the same operation)
+_clip = np._core.umath.clip if hasattr(np, "_core") else np.core.umath.clip
 
 #: joint speed limit [rad/s]: PyBullet clamps every joint velocity of a multibody at 100 rad/s
 #: (its default maxJointVelocity; measured: an over-cap tip moment spins a limb up to exactly 100),
@@ -209,27 +211,30 @@ class MuJoCoSim(SimEngine):
         a = self._lag_alpha
         drive, q, v, tmp, applied = self._drive_vel, self._q_tree, self._v_tree, self._tmp, self._applied
         pg, vg, vmax = self._pgain, self._vgain, MAX_JOINT_VELOCITY_RADPS
-        minimum, maximum = np.minimum, np.maximum
+        subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip
         rows = None if q_block is None else q_block[:, self._to_tree]
         held = self._cmd[self._to_tree]
+        lag = a < 1.0
+        u = held
         for i in range(n):
-            u = held if rows is None else rows[i]
-            if a < 1.0:
+            if rows is not None:
+                u = rows[i]
+            if lag:
                 applied += a * (u - applied)
+                subtract(applied, q, out=drive)
             else:
-                applied[:] = u
-            np.subtract(applied, q, out=drive)
-            drive *= pg
+                subtract(u, q, out=drive)
+            multiply(drive, pg, out=drive)
             if vg != 0.0:
-                np.multiply(v, vg, out=tmp)
-                drive += tmp
-            minimum(drive, vmax, out=drive)
-            maximum(drive, -vmax, out=drive)
+                multiply(v, vg, out=tmp)
+                add(drive, tmp, out=drive)
+            clip(drive, -vmax, vmax, out=drive)
             step(m, d)
-            minimum(v, vmax, out=v)
-            maximum(v, -vmax, out=v)
+            clip(v, -vmax, vmax, out=v)
             if self._xfrc_set:
                 self._clear_xfrc()
+        if not lag and n > 0:
+            applied[:] = u          # the targets in force (a lag would start from them)
 
     def _advance_actuators(self, n: int, q_block) -> None:
         """Spring mode: the targets into ``data.ctrl`` (the lag is the actuators' filter), one mj_step each."""
@@ -242,8 +247,7 @@ class MuJoCoSim(SimEngine):
             if q_block is not None:
                 ctrl[:] = q_block[i]
             step(m, d)
-            np.minimum(v, vmax, out=v)
-            np.maximum(v, -vmax, out=v)
+            _clip(v, -vmax, vmax, out=v)
             if self._xfrc_set:
                 self._clear_xfrc()
 
