@@ -116,6 +116,42 @@ def test_loop_bounds_and_resets():
         LoopConfig(gain_speed=1.5).validate()
 
 
+def test_first_window_after_a_new_command_is_measured_not_used():
+    """The robot is still changing gait in the first window after a new command: that window is
+    measured (kept in the history) but corrects nothing; the loop's own corrections do not restart
+    the wait, a new command does."""
+    loop = VelocityLoop(LoopConfig(gain_speed=0.5, gain_yaw=0.5))
+    loop.set_command(0.05, 0.1)
+    rob = FakeRobot()
+    ends = []
+
+    def window(v, w):
+        n_before = len(loop.history)
+        changed = None
+        for p in rob.run(v, w, 2.0 + 1 / 60, period_s=2.0):
+            r = loop.on_odom(*p, period_s=2.0)
+            changed = r if r is not None else changed
+        ends.append(len(loop.history) - n_before)
+        return changed
+    # first window: a transient walk far off the command, measured but the target stays the command
+    assert window(0.01, -0.05) is None and loop.target == (0.05, 0.1) and loop.updates == 0
+    assert ends == [1] and loop.history[-1][1] is None
+    assert loop.history[-1][0].speed_mps == pytest.approx(0.01, rel=0.3)
+    # second window: 20 % slow and 40 % under-turning -> corrected upwards
+    t = window(0.04, 0.06)
+    assert t is not None and t[0] > 0.05 and t[1] > 0.1 and loop.updates == 1
+    # a third window under the corrected target is used at once (the loop's own change is small)
+    assert window(0.045, 0.08) is not None and loop.updates == 2
+    # a new command: its first window is not used again
+    assert loop.set_command(0.03, 0.0)
+    assert window(0.06, 0.1) is None and loop.target == (0.03, 0.0) and loop.updates == 2
+    assert window(0.02, 0.0) is not None and loop.updates == 3
+    # skip_windows = 0: the first window already corrects
+    loop = VelocityLoop(LoopConfig(skip_windows=0))
+    loop.set_command(0.05, 0.1)
+    assert window(0.01, -0.05) is not None
+
+
 def _gen(**cfg):
     return GaitGenerator(PAPER_BEST_TROT, GeneratorConfig(blend_time_s=0.5, teleop_timeout_s=0.0, **cfg), t0=0.0,
                          gait_map=S.gait_map())
