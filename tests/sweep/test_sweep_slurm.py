@@ -161,7 +161,7 @@ class SlurmCluster:
             "JobAcctGatherType=jobacct_gather/none", "AccountingStorageType=accounting_storage/none",
             "JobCompType=jobcomp/filetxt", f"JobCompLoc={self.log / 'jobcomp.log'}",
             "MpiDefault=none", "SelectType=select/cons_tres", "SelectTypeParameters=CR_Core",
-            "SchedulerType=sched/backfill", "ReturnToService=2", "KillWait=5", "MinJobAge=300",
+            "SchedulerType=sched/backfill", "ReturnToService=2", "KillWait=30", "MinJobAge=300",
             "MailProg=/bin/true", f"PlugStackConfig={r / 'plugstack.conf'}",
             "SlurmdParameters=config_overrides",
             node,

@@ -96,3 +96,71 @@ def test_line_progress(capsys):
     assert err[0].startswith("progress: 3/10 trials (30.0 %)") and err[0].endswith("; ok:1"), err
     assert err[1] == "slurm: something"
     assert err[2].startswith("progress: 3/10 trials")
+
+
+class _FakeJob:
+    def __init__(self, job_id):
+        self.job_id = job_id
+
+    async def close(self):
+        pass
+
+
+class _FakeCluster:
+    """The parts of SLURMCluster that SlurmWorkers.poll uses; scale() 'submits' numbered jobs."""
+
+    def __init__(self):
+        self.workers, self.worker_spec, self._n = {}, {}, 0
+
+    def scale(self, jobs):
+        while len(self.worker_spec) < jobs:
+            self._n += 1
+            self.worker_spec[f"w{self._n}"] = {}
+        for name in self.worker_spec:
+            self.workers.setdefault(name, _FakeJob(str(100 + int(name[1:]))))
+
+    def sync(self, fn, *args):
+        import asyncio
+        return asyncio.run(fn(*args))
+
+
+class _FakeClient:
+    @staticmethod
+    def scheduler_info():
+        return {"workers": {}}
+
+
+def _keeper(monkeypatch, queue, **kw):
+    from soft_quad_sweep.slurm import SlurmWorkers
+
+    log = []
+    sw = SlurmWorkers(SlurmOptions(jobs=2, cores=1, walltime="00:10:00", **kw), "x.csv", log=log.append)
+    sw.cluster, sw.client = _FakeCluster(), _FakeClient()
+    sw.cluster.scale(2)
+    monkeypatch.setattr(sw, "_queued", lambda ids: {j: queue[j] for j in ids if j in queue})
+    return sw, log
+
+
+def test_jobs_that_end_are_replaced(monkeypatch):
+    queue = {"101": "RUNNING", "102": "RUNNING"}
+    sw, log = _keeper(monkeypatch, queue, max_replacements=1)
+    assert sw.poll(force=True) and sw.submitted == ["101", "102"]
+    # a job that ran its walltime: replaced, not counted against the limit
+    sw._running_since["101"] -= 600
+    del queue["101"]
+    queue["103"] = "PENDING"
+    assert sw.poll(force=True)
+    assert any("101 reached their walltime" in x for x in log) and sw.replacements == 0
+    assert sw.poll(force=True)        # the new job is seen at the next poll
+    assert sw.submitted == ["101", "102", "103"] and sw.ended == ["101"]
+    # one that ended early (scancel): replaced, counted
+    del queue["102"]
+    queue["104"] = "PENDING"
+    assert sw.poll(force=True)
+    assert any("102 left the queue before their walltime" in x for x in log) and sw.replacements == 1
+    assert sw.poll(force=True)
+    assert sorted(sw._active.values()) == ["103", "104"]
+    # the next early end is over the limit: the sweep is told to stop
+    del queue["103"]
+    assert not sw.poll(force=True)
+    assert "stopping" in log[-1] and "rerun to resume" in log[-1]

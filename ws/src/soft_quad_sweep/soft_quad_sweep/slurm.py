@@ -8,11 +8,12 @@ travel back to the client, which alone writes the result file, so a trial is
 recorded exactly once however many jobs die.
 
 While the sweep runs, :class:`SlurmWorkers` polls ``squeue``: a job that left
-the queue (``scancel``, walltime, node failure) is replaced by a new one, at
-most ``max_replacements`` times; the trials that were running on it go back to
-the other workers.  When the client itself stops (its allocation ends, Ctrl-C,
-SIGTERM) it cancels its worker jobs; the same command run again resumes from
-the result file.
+the queue is replaced by a new one, and the trials that were running on it go
+back to the other workers.  Jobs that reached their walltime are always
+replaced; jobs that ended early (``scancel``, node failure, a crash) at most
+``max_replacements`` times (default 2 x jobs), then the sweep stops.  When
+the client itself stops (its allocation ends, Ctrl-C, SIGTERM) it cancels its
+worker jobs; the same command run again resumes from the result file.
 """
 from __future__ import annotations
 
@@ -32,6 +33,8 @@ from pathlib import Path
 DEFAULT_MEMORY_PER_CORE = 2 * 1024 ** 3
 #: seconds between two squeue polls
 POLL_S = 5.0
+#: a job that ran this fraction of its walltime ended as planned (replaced without limit)
+WALLTIME_DONE = 0.9
 #: squeue states of a job that still runs or will run (anything else, or not listed: it ended)
 LIVE_STATES = frozenset({"PENDING", "CONFIGURING", "RUNNING", "SUSPENDED", "REQUEUED", "REQUEUE_HOLD",
                          "REQUEUE_FED", "RESIZING", "SIGNALING", "STAGE_OUT", "RESV_DEL_HOLD"})
@@ -96,7 +99,7 @@ class SlurmOptions:
     prologue: list | None = None
     log_dir: str | None = None     # worker job logs; None: <output>.slurm-logs next to the output
     interface: str | None = None   # network interface workers reach the scheduler on (e.g. ib0)
-    max_replacements: int | None = None  # None: 2 x jobs
+    max_replacements: int | None = None  # jobs that ended early replaced; None: 2 x jobs
 
     def validate(self) -> SlurmOptions:
         for name in ("jobs", "cores"):
@@ -199,6 +202,7 @@ class SlurmWorkers:
         self._last_poll = 0.0
         self._last_status = None
         self._unsubmitted = 0
+        self._running_since: dict[str, float] = {}   # job id -> when squeue first showed it running
 
     def __enter__(self):
         require_sbatch()
@@ -278,24 +282,36 @@ class SlurmWorkers:
         if queued is None:
             return True
         # gone: left the queue, or dropped by the cluster itself (its worker was lost)
+        for jid, state in queued.items():
+            if state == "RUNNING":
+                self._running_since.setdefault(jid, now)
+        # gone: left the queue, or dropped by the cluster itself (its worker was lost)
         gone = {name: jid for name, jid in self._active.items() if jid not in queued or name not in jobs}
         if gone:
-            limit = self.opts.max_replacements
-            limit = 2 * self.opts.jobs if limit is None else limit
             self.cluster.sync(self._forget, list(gone))
             for name, jid in gone.items():
                 del self._active[name]
                 self.ended.append(jid)
-            ids = " ".join(gone.values())
-            if self.replacements + len(gone) > limit:
-                self.log(f"slurm: job(s) {ids} left the queue and {self.replacements} replacements "
-                         f"were made already (limit {limit}); stopping: see the worker logs, then "
-                         f"rerun to resume")
-                return False
-            self.replacements += len(gone)
-            self.log(f"slurm: job(s) {ids} left the queue (scancel, walltime or node failure); their "
-                     f"trials go to the other workers; submitting {len(gone)} replacement(s) "
-                     f"({self.replacements} of at most {limit})")
+            # a job that ran (nearly) its whole walltime ended as planned: always replaced
+            full = WALLTIME_DONE * walltime_s(self.opts.walltime)
+            expired = [j for j in gone.values() if now - self._running_since.get(j, now) >= full]
+            early = [j for j in gone.values() if j not in expired]
+            if expired:
+                self.log(f"slurm: job(s) {' '.join(expired)} reached their walltime; submitting "
+                         f"{len(expired)} new job(s)")
+            if early:
+                limit = self.opts.max_replacements
+                limit = 2 * self.opts.jobs if limit is None else limit
+                ids = " ".join(early)
+                if self.replacements + len(early) > limit:
+                    self.log(f"slurm: job(s) {ids} left the queue and {self.replacements} jobs that ended "
+                             f"early were replaced already (limit {limit}); stopping: see the worker "
+                             f"logs, then rerun to resume")
+                    return False
+                self.replacements += len(early)
+                self.log(f"slurm: job(s) {ids} left the queue before their walltime (scancel, node "
+                         f"failure, a crash); their trials go to the other workers; submitting "
+                         f"{len(early)} replacement(s) ({self.replacements} of at most {limit})")
             self.cluster.scale(jobs=self.opts.jobs)
         states = sorted(queued[j] for j in self._active.values() if j in queued)
         nworkers = len(self.client.scheduler_info().get("workers", {}))
