@@ -112,8 +112,11 @@ def accepted_points(limit_seed=None):
     return out
 
 
-def run_jobs(jobs, cache: Path, workers: int, label: str) -> dict:
-    """Run (point, engine, overrides, duration) jobs not yet in ``cache``; return {(key, engine, ov): row}."""
+def run_jobs(jobs, cache: Path, workers: int, label: str, run: bool = True) -> dict:
+    """Run (point, engine, overrides, duration) jobs not yet in ``cache``; return {(key, engine, ov): row}.
+
+    ``run=False``: run nothing, return the jobs already in the cache.
+    """
     done = {}
     if cache.exists():
         for line in cache.read_text().splitlines():
@@ -123,8 +126,12 @@ def run_jobs(jobs, cache: Path, workers: int, label: str) -> dict:
                 continue                 # a line cut by a kill
             done[(d["key"], d["engine"], d["overrides"], d["duration"])] = d["row"]
     todo = [j for j in jobs if (_key(j[0]), j[1], json.dumps(j[2], sort_keys=True), j[3]) not in done]
-    print(f"[{label}] {len(jobs)} trials, {len(jobs) - len(todo)} cached, {len(todo)} to run on {workers} workers",
+    print(f"[{label}] {len(jobs)} trials, {len(jobs) - len(todo)} cached, "
+          + (f"{len(todo)} to run on {workers} workers" if run else f"{len(todo)} not run (--cached-only)"),
           file=sys.stderr, flush=True)
+    if not run:
+        keys = ((_key(j[0]), j[1], json.dumps(j[2], sort_keys=True), j[3]) for j in jobs)
+        return {k: done[k] for k in keys if k in done}
     t0 = time.monotonic()
     if todo:
         with open(cache, "a") as fh, mp.get_context("spawn").Pool(workers) as pool:
@@ -184,6 +191,9 @@ def main():
     ap.add_argument("--cache", type=Path, default=Path("engine_agreement.jsonl"))
     ap.add_argument("--report", type=Path, default=None, help="write report.md / report.json / trials.csv here")
     ap.add_argument("--probe", type=int, default=24, help="class disagreements re-run in the probe variants")
+    ap.add_argument("--cached-only", action="store_true",
+                    help="no new trials of the sample: report on the sampled gaits the cache holds in both "
+                         "engines (the probe still runs)")
     a = ap.parse_args()
     if a.sample < 1 or a.workers < 1 or not a.duration > 0 or a.probe < 0:
         ap.error("--sample, --workers >= 1, --duration > 0, --probe >= 0")
@@ -194,9 +204,14 @@ def main():
     best = dict(pts[0])      # the grid's fixed fields, with the best trot's Table IV parameters
     best.update({k: v for k, v in dataclasses.asdict(PAPER_BEST_TROT).items()
                  if k in ("stride_radius_m", "duty_cycle", "x_d_m", "frequency_hz", "delta_t_s")})
-    points = sample + ([best] if _key(best) not in {_key(p) for p in sample} else [])
-    jobs = [(p, e, {}, a.duration) for e in ENGINES for p in points]
-    res = run_jobs(jobs, a.cache, a.workers, "agreement")
+    points = ([best] if _key(best) not in {_key(p) for p in sample} else []) + sample
+    # the two engines of a gait one after the other: a cut-short run leaves pairs
+    jobs = [(p, e, {}, a.duration) for p in points for e in ENGINES]
+    res = run_jobs(jobs, a.cache, a.workers, "agreement", run=not a.cached_only)
+    if a.cached_only:
+        sample = [p for p in sample if all((_key(p), e, "{}", a.duration) in res for e in ENGINES)]
+        if not sample or any((_key(best), e, "{}", a.duration) not in res for e in ENGINES):
+            sys.exit("--cached-only: the cache holds no complete pair (or not the best trot's)")
     rows = {e: [res[(_key(p), e, "{}", a.duration)] for p in sample] for e in ENGINES}
     pb, mj = rows["pybullet"], rows["mujoco"]
     n = len(sample)
@@ -283,9 +298,10 @@ def write_report(a, doc, sample, pb, mj, bt, fastest):
     n = doc["sample"]
     L = ["# Engine agreement: PyBullet and MuJoCo on the same Table IV gaits", "",
          f"Made by `python benchmarks/engine_agreement.py --sample {a.sample} --seed {a.seed} --duration "
-         f"{a.duration:g} --report {out}` ({doc['wall_s'] / 60:.1f} min wall on {a.workers} workers; CPU "
+         f"{a.duration:g} --probe {a.probe}{' --cached-only' if a.cached_only else ''} --report {out}` (CPU "
          f"{doc['cpu_s']['pybullet'] / 60:.1f} min PyBullet, {doc['cpu_s']['mujoco'] / 60:.1f} min MuJoCo for "
-         f"the sample). {n} gaits drawn from the {doc['accepted_points']} Table IV points the gait library "
+         f"the sample; resumed from the trial cache, niced on a shared 2-core machine, so no wall time). "
+         f"{n} gaits drawn from the {doc['accepted_points']} Table IV points the gait library "
          f"accepts, {a.duration:g} s each with stop-on-fall, default model in both engines. Per-trial figures: "
          "`trials.csv`; everything below: `report.json`.", "",
          "## Agreement", "",
