@@ -26,11 +26,22 @@ def test_reproduce_quick(tmp_path):
     for heading in ("Table VI", "Table VII", "Tables VIII-IX", "Table X", "Where and why we differ"):
         assert heading in text, heading
     assert "Quick mode" in text
-    # our Table VI row carries a real number and an outcome
-    row = next(line for line in text.splitlines() if line.startswith("| ours (PyBullet"))
-    assert re.search(r"\| -?\d+\.\d \|", row), row
-    # the paper's numbers stand beside ours
-    assert "| 44.4 |" in text and "2.36" in text and "3.46" in text
+    # our Table VI peak speed carries a real number, beside the paper's; the net speed has its own row
+    row = next(line for line in text.splitlines() if line.startswith("| peak speed, 1/30 s window |"))
+    assert re.search(r"\| \d+\.\d \|", row) and "44.4" in row and "39.8" in row, row
+    net = next(line for line in text.splitlines() if line.startswith("| net speed, along the initial heading |"))
+    assert "44.4" not in net and "not in the paper" in net, net
+    # Table VII: the peak angular speed per turn radius beside the paper's
+    row = next(line for line in text.splitlines() if line.startswith("| right | 40 |"))
+    assert re.search(r"\| right \| 40 \| \d+\.\d\d \| 2.36 \| 1.99 \|", row), row
+    assert "3.46" in text
+    # the figures are kept, and the report can be written from them again
+    rows = out.with_suffix(".rows.json")
+    again = tmp_path / "again.md"
+    p2 = subprocess.run(["bash", str(REPO / "scripts" / "reproduce.sh"), "--quick", "--from-rows", str(rows),
+                         "--out", str(again)], capture_output=True, text=True, timeout=120, env=dict(os.environ))
+    assert p2.returncode == 0, p2.stdout[-3000:] + p2.stderr[-3000:]
+    assert again.read_text().split("\n", 3)[3] == text.split("\n", 3)[3]
     # the progress lines name every run
     assert p.stdout.count("[reproduce] ") >= 7
 

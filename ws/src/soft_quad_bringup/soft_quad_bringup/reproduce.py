@@ -322,40 +322,66 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
             paper = energy_saving_percent(TABLE_IX[(f, w)], paper_kj[name])
             L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
     L += ["", "## Where and why we differ", ""]
-    from soft_quad_gait.gaits import PAPER_BEST_TROT as b
-    stride_speed = 100 * 2 * b.stride_radius_m * math.sin(math.pi * b.duty_cycle) * b.frequency_hz
-    L += [g.format(stride_speed=stride_speed) for g in GAPS]
+    L += differences(by, trot_e, crawl_e)
     text = "\n".join(L) + "\n"
     path.write_text(text)
     return text
 
 
-GAPS = [
-    "- **Speed (Table VI).** The paper's 44.4 cm/s at f = 0.8 Hz is 55 cm per gait cycle. The stance "
-    "chord of its best trot (eqs. 13-17 with varphi = pi D) is s = 2 rho sin(pi D) = 7.1 cm: heels "
-    "that do not slip move the body by about one chord per limb cycle, s f = {stride_speed:.1f} cm/s "
-    "(at most 2 s f if the two diagonal pairs' stances never overlap); eight times s f needs long "
-    "flight phases or sliding that the paper does not describe. Our model (8 discs per module, the paper's "
-    "position-control actuation capped by eq. (9), Table II masses, mu = 0.6 x 1.08; see "
-    "`ws/src/soft_quad_sim/README.md`) walks close to that kinematic bound. The paper does not publish "
-    "its tuned joint stiffness/damping, disc inertias, motor gains or solver settings (Sec. IV-C), so "
-    "the gap cannot be traced further from the text; we do not tune the model to hit the number.",
-    "- **Turning (Table VII).** The measure is |yaw rate| / lambda (the paper's unit reads rad/ms; its "
-    "values match rad m^-1 s^-1 for a robot at ~0.4 m/s). The turns use the paper's Fig. 11 strides "
-    "(rho_I = 4 cm, rho_O = 6 cm at 40 cm, i.e. eq. (24) with d = 8 cm) and the body bend of eq. (25) "
-    "(phi_B = L / lambda = 34.4 deg at 40 cm; the paper's 37.2 deg is not L / lambda). They turn the "
-    "right way, but slowly: the yaw rate follows the robot's slow forward speed, and a robot that "
-    "advances at a few cm/s cannot reach the paper's angular speed per radius.",
-    "- **Energy (Tables VIII-X).** The paper measured supply pressure and flow on the prototype. Ours is "
-    "the supply model (first-order regulators, PMA volumes from their lengths, filling flow at ANR, "
-    "eq. 26 with gauge pressure) driven by the commanded curve parameters: the energy to inflate the "
-    "robot plus the gait's periodic power times the simulated time for 3.0 m. Mean power is of the "
-    "paper's order (its 2.14 kJ over 3 m at 39.8 cm/s is ~285 W), but our robot is several times "
-    "slower, so its energy per 3 m is several times larger, and crawls that barely advance need "
-    "very long; eq. (27) savings follow from those times. The regulators' own consumption, leakage and "
-    "the long supply tubes are not modelled. The sloped and irregular terrain rows are not reproduced "
-    "(flat ground only).",
-]
+def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
+    """The 'Where and why we differ' bullets, each from the measured figures of this run."""
+    from soft_quad_gait.gaits import PAPER_BEST_TROT as b
+
+    L = []
+    chord = 2 * b.stride_radius_m * math.sin(math.pi * b.duty_cycle)
+    best = (by.get(("speed", "best")) or {}).get("trial") or {}
+    pk, net, pk60 = best.get("peak_speed_mps"), best.get("net_speed_mps"), best.get("peak_speed_60hz_mps")
+    if pk is not None and net is not None:
+        P6 = TABLE_VI["pybullet_cm_s"]
+        L.append(
+            f"- **Speed (Table VI).** Peak speed, the paper's measure: ours {100 * pk:.1f} cm/s over a 1/30 s "
+            f"window ({100 * pk / P6:.0f} % of the paper's PyBullet {P6:.1f} cm/s, "
+            f"{100 * pk / TABLE_VI['prototype_cm_s']:.0f} % of the prototype's 39.8 cm/s)"
+            + ("" if pk60 is None else f", {100 * pk60:.1f} cm/s over 1/60 s") + ". "
+            "A peak over a short window contains the body's surge and sway within each step, so it depends on "
+            "the window (the shorter, the higher) and says little about getting somewhere. The net speed along "
+            f"the initial heading is {100 * net:.1f} cm/s: heels that do not slip advance the body by about "
+            f"one stance chord s = 2 rho sin(pi D) = {100 * chord:.1f} cm per cycle, s f = "
+            f"{100 * chord * b.frequency_hz:.1f} cm/s. The paper gives no net speed to compare it with. We do "
+            "not tune the model to any of these numbers (`ws/src/soft_quad_sim/README.md`).")
+    turns = [(k[1], r["trial"]) for k, r in by.items() if k[0] == "turn"]
+    if turns:
+        ratios, radii = [], []
+        for (side, lam_cm), t in turns:
+            pp = TABLE_VII.get((side, lam_cm), (None,))[0]
+            v = t.get("peak_angular_speed_per_turn_radius")
+            if v is not None and pp:
+                ratios.append(v / pp)
+            rad = t.get("turn_radius_achieved_m")
+            radii.append("straight" if rad is None else f"{abs(rad) * 100:.0f}")
+        L.append(
+            "- **Turning (Table VII).** Peak angular speed per turn radius, the paper's measure: ours is "
+            + (f"{100 * min(ratios):.0f}-{100 * max(ratios):.0f} % of the paper's PyBullet figures. " if ratios
+               else "not measured. ")
+            + "The peak |yaw rate| over 1/30 s is dominated by the body's yaw oscillation within each step; the "
+            "mean yaw rate per turn radius (beside it) is what the turn achieves, and the achieved radii "
+            f"({', '.join(radii)} cm for the commanded {', '.join(str(k[1]) for k, _ in turns)} cm) show how "
+            "far the paper's eqs. (24)-(25) turns are from the radius asked for in this model.")
+    got = [e for e in list(trot_e.values()) + list(crawl_e.values()) if e is not None]
+    missing = [k for k, e in list(trot_e.items()) + list(crawl_e.items()) if e is None]
+    if trot_e or crawl_e:
+        L.append(
+            "- **Energy (Tables VIII-X).** The paper measured supply pressure and flow on the prototype. Ours is "
+            "the supply model (first-order regulators, PMA volumes from their lengths, filling flow at ANR, "
+            "eq. 26 with gauge pressure) driven by the commanded curve parameters, over the measured time each "
+            f"gait took to cover {FIXED_DISTANCE_M:g} m: the energy is that time x a mean power of the paper's "
+            "order (its 2.14 kJ over 3 m at 39.8 cm/s is ~285 W), so a gait that is slower in the model than "
+            "on the prototype costs more energy per 3 m, and eq. (27)'s savings follow from the times. "
+            + (f"{len(got)} of {len(got) + len(missing)} runs covered {FIXED_DISTANCE_M:g} m"
+               + (" (the others: see under Tables VIII-IX)." if missing else ".") + " ")
+            + "The regulators' own consumption, leakage and the long supply tubes are not modelled. The sloped "
+            "and irregular terrain rows are not reproduced (flat ground only).")
+    return L
 
 
 def default_output(root: Path, quick: bool, engine: str = "pybullet") -> Path:
@@ -376,7 +402,7 @@ def main(argv=None) -> int:
                     help=f"longest run of an energy gait to cover {FIXED_DISTANCE_M:g} m [s] (default 400, quick 15)")
     ap.add_argument("--rows", type=Path, default=None,
                     help="also write every run's figures to this JSON file (default: runs/reproduce-rows"
-                         "[-quick][-<engine>].json)")
+                         "[-quick][-<engine>].json, or beside --out)")
     ap.add_argument("--from-rows", type=Path, default=None, metavar="JSON",
                     help="write the report from the figures of an earlier run (--rows) instead of running")
     ap.add_argument("--out", type=Path, default=None,
@@ -395,7 +421,8 @@ def main(argv=None) -> int:
     if not (math.isfinite(max_cover) and max_cover > 0):
         ap.error("--max-distance-time-s must be positive")
     tag = ("-quick" if args.quick else "") + ("" if args.engine == "pybullet" else f"-{args.engine}")
-    rows_path = args.rows or root / "runs" / f"reproduce-rows{tag}.json"
+    rows_path = args.rows or (out.with_suffix(".rows.json") if args.out else
+                              root / "runs" / f"reproduce-rows{tag}.json")
     if args.from_rows is not None:
         import json
         doc = json.loads(args.from_rows.read_text())
