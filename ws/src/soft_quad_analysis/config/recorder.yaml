@@ -5,7 +5,8 @@ recorder:
   ros__parameters:
     output: ""                 # "" = ./rosbag2_YYYY_MM_DD-HH_MM_SS
     topics: [limb_curves, pma_pressures, regulator_voltages, supply/pressure, supply/flow,
-             diagnostics, energy, odom, joint_states, foot_contacts, /clock, cmd_vel, gait_command]
+             diagnostics, energy, odom, joint_states, foot_contacts, /clock, cmd_vel, gait_command,
+             /tf, /tf_static, robot_description]
     all_topics: false
     chunk_size_bytes: 262144   # crash loss <= one chunk ...
     flush_interval_s: 0.5      # ... and <= this much time of messages

@@ -16,7 +16,9 @@ topic with ``all_topics:=true``. The graph is polled every
 ``discovery_period_s``, so topics that appear later are picked up. QoS is
 matched to the publishers as rosbag2 does: reliable only if every publisher
 offers reliable, transient-local only if every publisher offers it, history
-keep-last ``queue_depth``.
+keep-last ``queue_depth``. So ``robot_description`` (offered transient-local
+by the sim, as by robot_state_publisher) is subscribed transient-local and is
+in the bag once even though it was published before the recorder subscribed.
 
 Counters: per topic, messages received (callbacks) and written, write errors,
 and messages the middleware reports lost; logged every ``status_period_s``
@@ -46,11 +48,13 @@ from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 
 from . import bagio, msgdefs
 
-#: the stack's own topics plus odometry, /clock, cmd_vel, gait_command
+#: the stack's own topics plus odometry, /clock, cmd_vel, gait_command, and the robot model for
+#: RViz/Foxglove: the TF trees and the URDF (transient-local, so a bag gets it however late the
+#: recorder subscribes)
 DEFAULT_TOPICS = [
     'limb_curves', 'pma_pressures', 'regulator_voltages', 'supply/pressure', 'supply/flow',
     'diagnostics', 'energy', 'odom', 'joint_states', 'foot_contacts', '/clock', 'cmd_vel',
-    'gait_command',
+    'gait_command', '/tf', '/tf_static', 'robot_description',
 ]
 
 

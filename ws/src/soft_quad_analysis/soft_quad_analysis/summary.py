@@ -21,6 +21,10 @@ name is used if the exact name is absent):
   flags, body bending phi_B), and the bag's ``custom_data`` entries whose
   key starts with ``soft_quad.`` (the recorder's ``metadata`` parameter, e.g.
   ``soft_quad.gait=trot``, for runs whose gait was set by parameters);
+* robot model (for RViz/Foxglove): ``robot_description`` (std_msgs/String),
+  ``/tf`` and ``/tf_static`` (tf2_msgs/TFMessage): how many messages, the
+  /tf rate over the bag's log times and whether the description was
+  recorded transient-local (read without decoding the messages);
 * time: a message's ``header.stamp`` when it has one that is non-zero (the
   time the sample is for; sim time in simulation), else the bag's receive
   (log) time. ``--time-source log`` uses the log time throughout.
@@ -47,6 +51,11 @@ T_GAIT = ('gait_command', 'soft_quad_msgs/msg/GaitCommand')
 T_LIMB = ('limb_curves', 'soft_quad_msgs/msg/LimbCurves')
 T_PMA = ('pma_pressures', 'soft_quad_msgs/msg/PmaPressures')
 T_CMD = ('cmd_vel', 'geometry_msgs/msg/Twist')
+T_DESCRIPTION = ('robot_description', 'std_msgs/msg/String')
+T_TF = ('tf', 'tf2_msgs/msg/TFMessage')
+T_TF_STATIC = ('tf_static', 'tf2_msgs/msg/TFMessage')
+#: topics whose log times are read but whose messages are not decoded
+TIMING_ONLY = (T_DESCRIPTION, T_TF, T_TF_STATIC)
 
 GAIT_NAMES = {0: 'stand', 1: 'trot', 2: 'crawl'}
 #: the energy counter counts as reset inside the recording when the time it had integrated by
@@ -75,6 +84,45 @@ def _stamp(msg, log_ns: int, time_source: str) -> float:
     return log_ns * 1e-9
 
 
+def _durability(conn) -> str:
+    """'transient_local' / 'volatile' / '' of a connection's recorded (offered) QoS."""
+    profiles = getattr(getattr(conn, 'ext', None), 'offered_qos_profiles', None) or []
+    names = {getattr(getattr(q, 'durability', None), 'name', '').lower() for q in profiles}
+    names.discard('')
+    return names.pop() if len(names) == 1 else ','.join(sorted(names))
+
+
+def robot_model_topics(d: BagData) -> dict:
+    """What the bag holds for RViz/Foxglove: robot_description, /tf, /tf_static (counts, /tf rate)."""
+    out = {}
+    for rel, _ in TIMING_ONLY:
+        t = sorted(d.log_times.get(rel) or [])
+        entry = {'topic': d.timing_names.get(rel), 'count': len(t)}
+        if len(t) >= 2 and t[-1] > t[0]:
+            entry['rate_hz'] = (len(t) - 1) / ((t[-1] - t[0]) * 1e-9)
+        if rel in d.durability:
+            entry['durability'] = d.durability[rel]
+        out[rel] = entry
+    return out
+
+
+def format_robot_model(r: dict) -> str:
+    """One line: which of robot_description, /tf, /tf_static the bag has."""
+    def part(rel, label):
+        e = r.get(rel) or {}
+        if not e.get('count'):
+            return f'{label} absent'
+        txt = f"{label} {e['count']} message{'s' if e['count'] != 1 else ''}"
+        extra = []
+        if e.get('rate_hz'):
+            extra.append(f"{e['rate_hz']:.1f} Hz")
+        if e.get('durability'):
+            extra.append(e['durability'].replace('_', '-'))
+        return txt + (f" ({', '.join(extra)})" if extra else '')
+    return 'robot model: ' + ', '.join([part('robot_description', 'robot_description'), part('tf', '/tf'),
+                                        part('tf_static', '/tf_static')])
+
+
 class BagData:
     """Decoded messages of the topics the analysis needs, read in one pass."""
 
@@ -99,12 +147,24 @@ class BagData:
             wanted = topics or [T_ODOM, T_ENERGY, T_PRESSURE, T_FLOW, T_GAIT, T_LIMB]
             self.names: dict[str, str | None] = {
                 rel: resolve_topic(self.available, rel, typ, namespace) for rel, typ in wanted}
+            self.timing_names = {rel: resolve_topic(self.available, rel, typ, namespace) for rel, typ in TIMING_ONLY}
+            timing = {v: k for k, v in self.timing_names.items() if v}
+            #: relative name -> log times [ns] of the TIMING_ONLY topics; their durability as recorded
+            self.log_times: dict[str, list[int]] = {rel: [] for rel, _ in TIMING_ONLY}
+            self.durability: dict[str, str] = {}
+            for c in reader.connections:
+                if c.topic in timing:
+                    self.durability[timing[c.topic]] = _durability(c)
             sel = {n for n in self.names.values() if n}
-            conns = [c for c in reader.connections if c.topic in sel]
+            conns = [c for c in reader.connections if c.topic in sel or c.topic in timing]
             self.msgs: dict[str, list] = {rel: [] for rel, _ in wanted}
             back = {v: k for k, v in self.names.items() if v}
             self.undecodable: dict[str, str] = {}
             for conn, log_ns, raw in reader.messages(connections=conns):
+                if conn.topic in timing:
+                    self.log_times[timing[conn.topic]].append(log_ns)
+                    if conn.topic not in back:
+                        continue
                 rel = back[conn.topic]
                 try:
                     m = reader.deserialize(raw, conn.msgtype)
@@ -210,6 +270,7 @@ def summarize(path, *, namespace: str = '/', time_source: str = 'header',
         'topics': {n: {'type': d.available[n], 'count': d.counts[n]} for n in sorted(d.available)},
         'topics_used': {k: v for k, v in d.names.items() if v},
         'time_source': time_source,
+        'robot_model': robot_model_topics(d),
         'warnings': [],
     }
     for t, err in d.undecodable.items():
@@ -482,6 +543,8 @@ def format_summary(s: dict) -> str:
              if k[len('soft_quad.'):] not in PARAM_FIELDS}
     if other:
         lines.append('bag metadata: ' + ', '.join(f'{k[len("soft_quad."):]}={v}' for k, v in other.items()))
+    if s.get('robot_model'):
+        lines.append(format_robot_model(s['robot_model']))
     if s.get('recorder'):
         lines.append('recorder: ' + format_recorder(s['recorder']))
     for w in s.get('warnings', []):

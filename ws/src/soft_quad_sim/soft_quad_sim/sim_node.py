@@ -200,7 +200,7 @@ class SimNode(Node):
         self.pub_description = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
         self.pub_description.publish(String(data=build_urdf(cfg)))
         self.tf_period_s = float(gp("tf_period_s").value)
-        self._tf_index = -1
+        self._tf_index = 0           # the first /tf at t = tf_period_s
         self.pub_tf = None
         if self.tf_period_s > 0:
             from tf2_msgs.msg import TFMessage
