@@ -28,6 +28,7 @@ setup(
             'gait_generator = soft_quad_gait.node:main',
             'gait_teleop_keyboard = soft_quad_gait.teleop:main',
             'gait_figure = soft_quad_gait.figure:main',
+            'limb_tf = soft_quad_gait.limb_tf_node:main',
         ],
     },
 )
