@@ -28,6 +28,9 @@
        in rosdistro's python.yaml, else install with pip: rosbags, mcap, mcap-ros2-support) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <test_depend>python3-websockets-pip</test_depend>
+  <test_depend>python3-yourdfpy-pip</test_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- the tests read bags back with a second, independent reader -->

@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder = soft_quad_analysis.recorder_node:main',
+            'foxglove_bridge = soft_quad_analysis.foxglove_bridge:main',
             'soft_quad_analysis = soft_quad_analysis.cli:main',
         ],
     },

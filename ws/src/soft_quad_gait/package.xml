@@ -20,6 +20,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yourdfpy-pip</test_depend>
   <!-- property-based tests (tests/gait); rosdep key python3-hypothesis = Debian/Ubuntu python3-hypothesis -->
   <test_depend>python3-hypothesis</test_depend>
 

@@ -30,6 +30,7 @@
   <exec_depend>python3-imageio-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yourdfpy-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -136,7 +136,10 @@ def graph_values(args, out_dir: Path) -> dict:
     return {**gait, "engine": args.engine, "real_time_factor": 0.0 if args.fast else 1.0,
             "gui": bool(args.gui),
             "video": str(out_dir / "gait.gif") if args.video else "", "record": True,
-            "bag": str(out_dir / "bag"), "metadata": meta}
+            "bag": str(out_dir / "bag"), "metadata": meta,
+            "foxglove": bool(getattr(args, "foxglove", False)),
+            "foxglove_port": int(getattr(args, "foxglove_port", 8765)),
+            "foxglove_host": str(getattr(args, "foxglove_host", "127.0.0.1"))}
 
 
 def build_graph(args, out_dir: Path) -> list[NodeSpec]:
@@ -420,6 +423,11 @@ def parse_args(argv=None):
     ap.add_argument("--timeout-s", type=float, default=None,
                     help="wall-time limit (default: 30 s + 4 x duration)")
     ap.add_argument("--verbose", action="store_true", help="echo every node's output")
+    ap.add_argument("--foxglove", action="store_true",
+                    help="also start foxglove_bridge: the live graph in Foxglove at ws://HOST:PORT (printed)")
+    ap.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
+    ap.add_argument("--foxglove-host", default="127.0.0.1",
+                    help="its interface (default 127.0.0.1, this machine only; 0.0.0.0 for all)")
     ap.add_argument("--trace", action="store_true",
                     help="write the lockstep traces of sim and gait_generator (trace_*.csv, for "
                          "benchmarks/graph_speed.py)")
@@ -439,6 +447,8 @@ def parse_args(argv=None):
         v = getattr(args, name)
         if not math.isfinite(v) or v <= 0:
             ap.error(f"--{name.replace('_', '-')} must be a positive finite number, got {v}")
+    if not 1 <= args.foxglove_port <= 65535:
+        ap.error(f"--foxglove-port must be in 1..65535, got {args.foxglove_port}")
     if args.timeout_s is not None and not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
         ap.error(f"--timeout-s must be a positive finite number, got {args.timeout_s}")
     if math.isfinite(args.omega_d) and math.pi < args.omega_d <= math.pi + 1e-3:
@@ -499,6 +509,9 @@ def main(argv=None) -> int:
 
     try:
         print(f"[main_job] starting {', '.join(s.name for s in specs)} (log: {out_dir / 'graph.log'})")
+        if args.foxglove:
+            print(f"[main_job] Foxglove: open ws://{args.foxglove_host}:{args.foxglove_port} (Open connection -> "
+                  f"Foxglove WebSocket; layout docs/foxglove_layout.json)", flush=True)
         runner.start()
         status = runner.wait(done, timeout_s=timeout_s, poll_s=0.02)
         if status == "timeout":

@@ -66,6 +66,9 @@ ARGS: dict[str, Arg] = {
     "record": Arg(bool, True, "record a bag of every topic"),
     "bag": Arg(str, "", "bag directory ('' = ./rosbag2_<time>)"),
     "metadata": Arg(list, None, "KEY=VALUE entries stored in the bag's custom data"),
+    "foxglove": Arg(bool, False, "serve the live graph to Foxglove (foxglove_bridge, WebSocket)"),
+    "foxglove_port": Arg(int, 8765, "TCP port of the Foxglove WebSocket server"),
+    "foxglove_host": Arg(str, "127.0.0.1", "interface the Foxglove server listens on (0.0.0.0: all)"),
 }
 
 
@@ -114,6 +117,9 @@ GRAPH: tuple[NodeDef, ...] = (
             params={"rate_hz": CONTROL_RATE_HZ, "horizon_s": HORIZON_S},
             args={p: p for p in ("gait", "frequency_hz", "stride_radius_m", "x_d_m", "turn_radius_m",
                                  "heel_offset_m", "omega_d_rad")}),
+    # the live view: subscribes a topic only while a Foxglove client shows it
+    NodeDef("foxglove_bridge", "soft_quad_analysis", "foxglove_bridge", when="foxglove",
+            args={"port": "foxglove_port", "host": "foxglove_host"}),
 )
 
 
@@ -135,6 +141,8 @@ def parse_value(name: str, text: str):
         return _bool(text)
     if a.type is float:
         return float(text)
+    if a.type is int:
+        return int(text)
     if a.type is list:
         import yaml
         v = yaml.safe_load(text)

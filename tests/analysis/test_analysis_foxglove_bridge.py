@@ -1,0 +1,178 @@
+"""foxglove_bridge over a real WebSocket client (the `websockets` package): the foxglove.sdk.v1
+handshake (foxglove.websocket.v1 alone is refused by foxglove-sdk 0.30.3), channels for the graph's
+topics with their complete ros2msg schemas, CDR messages that deserialise to the values
+published, a late subscriber of robot_description gets it (transient-local), an abrupt
+disconnect and a bad client message (answered with a status) do not stop the bridge."""
+import asyncio
+import json
+import re
+import struct
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+import sqtest
+
+pytestmark = pytest.mark.ros
+SDK = "foxglove.sdk.v1"
+
+
+async def _recv_json(ws, op, timeout=10.0, keep=None):
+    """The next text message with this op (binary and other ops are skipped, or kept in ``keep``)."""
+    end = time.monotonic() + timeout
+    while True:
+        m = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
+        if isinstance(m, str):
+            j = json.loads(m)
+            if j.get("op") == op:
+                return j
+            if keep is not None:
+                keep.append(j)
+
+
+async def _channels(ws, topics, timeout=20.0):
+    """topic -> advertised channel, until every one of ``topics`` is advertised."""
+    got = {}
+    end = time.monotonic() + timeout
+    while not set(topics) <= set(got):
+        adv = await _recv_json(ws, "advertise", timeout=end - time.monotonic())
+        for c in adv["channels"]:
+            got[c["topic"]] = c
+    return got
+
+
+_PENDING: dict = {}      # (connection, subscription id) -> messages received while waiting for another one
+
+
+async def _messages(ws, sub_id, n, timeout=20.0):
+    """n binary messageData payloads of subscription sub_id: (log_time_ns, cdr bytes)."""
+    end = time.monotonic() + timeout
+    while len(_PENDING.get((id(ws), sub_id), [])) < n:
+        m = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
+        if isinstance(m, bytes) and m[0] == 0x01:
+            sid, log_ns = struct.unpack_from("<IQ", m, 1)
+            _PENDING.setdefault((id(ws), sid), []).append((log_ns, m[13:]))
+    got = _PENDING[(id(ws), sub_id)]
+    out, got[:] = got[:n], got[n:]
+    return out
+
+
+def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
+    import websockets
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    from soft_quad_analysis import msgdefs
+    from soft_quad_msgs.msg import LimbCurves
+
+    node = rclpy.create_node("fox_pub", context=rclpy_context)
+    pub_odom = node.create_publisher(Odometry, "odom", 10)
+    pub_lc = node.create_publisher(LimbCurves, "limb_curves", 10)
+    pub_desc = node.create_publisher(String, "robot_description",
+                                     QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    pub_desc.publish(String(data="<robot name='soft_quad'/>"))
+    stop = threading.Event()
+
+    def publish():
+        k = 0
+        while not stop.is_set():
+            o = Odometry()
+            o.header.frame_id, o.child_frame_id = "odom", "base_link"
+            o.pose.pose.position.x = 0.001 * k
+            o.pose.pose.position.y = -2.5
+            pub_odom.publish(o)
+            c = LimbCurves()
+            c.theta, c.phi = [0.1 * k % 3, 0, 0, 0, 0], [0.5, 0.4, 0.3, 0.2, 0.1]
+            pub_lc.publish(c)
+            k += 1
+            time.sleep(0.02)
+    th = threading.Thread(target=publish, daemon=True)
+    th.start()
+    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
+                          "-p", "port:=0", "-p", "discovery_period_s:=0.2"])
+    try:
+        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
+            procs.output(bridge)
+        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
+
+        async def session():
+            # the current protocol, also when a client offers the older one first
+            async with websockets.connect(url, subprotocols=["foxglove.websocket.v1", SDK]) as ws:
+                assert ws.subprotocol == SDK
+                info = await _recv_json(ws, "serverInfo")
+                assert info["name"] == "soft_quad"
+                ch = await _channels(ws, ["/odom", "/limb_curves", "/robot_description"])
+                for topic, typ in (("/odom", "nav_msgs/msg/Odometry"),
+                                   ("/limb_curves", "soft_quad_msgs/msg/LimbCurves"),
+                                   ("/robot_description", "std_msgs/msg/String")):
+                    c = ch[topic]
+                    assert (c["encoding"], c["schemaName"], c["schemaEncoding"]) == ("cdr", typ, "ros2msg")
+                    assert c["schema"] == msgdefs.full_definition(typ)
+                assert "MSG: geometry_msgs/msg/PoseWithCovariance" in ch["/odom"]["schema"]
+                assert "/parameter_events" not in ch and "/rosout" not in ch
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                    {"id": 1, "channelId": ch["/odom"]["id"]},
+                    {"id": 2, "channelId": ch["/robot_description"]["id"]}]}))
+                msgs = await _messages(ws, 1, 5)
+                xs = []
+                for _t, raw in msgs:
+                    o = deserialize_message(raw, Odometry)
+                    assert o.header.frame_id == "odom" and o.child_frame_id == "base_link"
+                    assert o.pose.pose.position.y == -2.5
+                    xs.append(o.pose.pose.position.x)
+                assert xs == sorted(xs) and len(set(xs)) == 5
+                # the description was published long before anyone subscribed: transient-local
+                (_t, raw), = await _messages(ws, 2, 1)
+                assert deserialize_message(raw, String).data == "<robot name='soft_quad'/>"
+                # a bad message: a status reply, and the connection keeps working
+                await ws.send("this is not json")
+                st = await _recv_json(ws, "status")
+                assert st["level"] == 2 and "Invalid message" in st["message"]
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                    {"id": 3, "channelId": ch["/limb_curves"]["id"]}]}))
+                (_t, raw), = await _messages(ws, 3, 1)
+                assert list(deserialize_message(raw, LimbCurves).phi) == pytest.approx([0.5, 0.4, 0.3, 0.2, 0.1])
+            # abrupt disconnect: the TCP connection dropped without a close handshake
+            ws = await websockets.connect(url, subprotocols=[SDK])
+            ch = await _channels(ws, ["/odom"])
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": ch["/odom"]["id"]}]}))
+            await _messages(ws, 9, 2)
+            ws.transport.abort()
+            await asyncio.sleep(0.5)
+            # the bridge still serves a new client
+            async with websockets.connect(url, subprotocols=[SDK]) as ws2:
+                ch = await _channels(ws2, ["/odom"])
+                await ws2.send(json.dumps({"op": "subscribe", "subscriptions": [
+                    {"id": 4, "channelId": ch["/odom"]["id"]}]}))
+                assert len(await _messages(ws2, 4, 3)) == 3
+            # foxglove-sdk 0.30.3 does not speak the older subprotocol on its own
+            with pytest.raises(websockets.exceptions.InvalidStatus):
+                async with websockets.connect(url, subprotocols=["foxglove.websocket.v1"]):
+                    pass
+
+        asyncio.run(asyncio.wait_for(session(), 120))
+        assert bridge.poll() is None, procs.output(bridge)
+    finally:
+        stop.set()
+        th.join(5)
+        node.destroy_node()
+        assert procs.stop(bridge) == 0, procs.output(bridge)
+
+
+def test_bridge_port_in_use_is_a_clear_error(ros_domain, procs):
+    import socket
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    port = s.getsockname()[1]
+    try:
+        p = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args", "-p", f"port:={port}"])
+        assert p.wait(30) != 0
+        assert f"cannot serve on 127.0.0.1:{port}" in procs.output(p), procs.output(p)
+    finally:
+        s.close()
