@@ -1,8 +1,9 @@
 """Sweeps on a real SLURM cluster: a single-node SLURM that the test starts itself.
 
 The ``slurm`` fixture starts munged (with a key generated for the test),
-slurmctld and slurmd: one node with this machine's CPUs and memory (as
-``slurmd -C`` reports them), one partition, localhost only, free ports,
+slurmctld and slurmd: one node with this machine's CPUs (at least 2: the
+client's job and a worker job) and memory (as ``slurmd -C`` reports them),
+one partition, localhost only, free ports,
 proctrack/linuxproc, task/none, no cgroups, no accounting database (the job
 completion log is a text file); everything lives in a temporary directory.
 It waits until ``sinfo`` shows the node idle.
@@ -144,9 +145,13 @@ class SlurmCluster:
         hw = _hardware()
         ctld_port, d_port = _free_ports(2)
         host = socket.gethostname().split(".")[0]
-        node = ("NodeName=sqnode NodeAddr=127.0.0.1 NodeHostname={h} CPUs={CPUs} Boards={Boards} "
-                "SocketsPerBoard={SocketsPerBoard} CoresPerSocket={CoresPerSocket} "
-                "ThreadsPerCore={ThreadsPerCore} RealMemory={RealMemory} State=UNKNOWN").format(h=host, **hw)
+        if int(hw["CPUs"]) >= 2:
+            node = ("NodeName=sqnode NodeAddr=127.0.0.1 NodeHostname={h} CPUs={CPUs} Boards={Boards} "
+                    "SocketsPerBoard={SocketsPerBoard} CoresPerSocket={CoresPerSocket} "
+                    "ThreadsPerCore={ThreadsPerCore} RealMemory={RealMemory} State=UNKNOWN").format(h=host, **hw)
+        else:  # the client job and a worker job need two CPUs: oversubscribe a 1-CPU machine
+            node = (f"NodeName=sqnode NodeAddr=127.0.0.1 NodeHostname={host} CPUs=2 "
+                    f"RealMemory={hw['RealMemory']} State=UNKNOWN")
         (r / "plugstack.conf").write_text("")
         self.conf.write_text("\n".join([
             "ClusterName=sqtest", f"SlurmctldHost={host}(127.0.0.1)",
@@ -427,7 +432,7 @@ def test_readme_slurm_recipe_on_a_single_node_cluster(slurm, tmp_path):
     rows_at_cancel = _rows(out)
     slurm.run("scancel", first)
     slurm.wait_queue_empty()                # the client cancelled its worker jobs on SIGTERM
-    first_log = (work / f"soft_quad_sweep_client-{first}.log").read_text(errors="replace")
+    first_log = _text(work / f"soft_quad_sweep_client-{first}.log")
     assert 2 <= rows_at_cancel < GRID_POINTS, f"client not cancelled mid-sweep\n{first_log}"
     before = read_results(out)
     assert 2 <= len(before) < GRID_POINTS and before["key"].is_unique, first_log
@@ -435,7 +440,7 @@ def test_readme_slurm_recipe_on_a_single_node_cluster(slurm, tmp_path):
 
     second = submit()
     slurm.wait_queue_empty(timeout_s=300)
-    second_log = (work / f"soft_quad_sweep_client-{second}.log").read_text(errors="replace")
+    second_log = _text(work / f"soft_quad_sweep_client-{second}.log")
     comp = slurm.jobcomp()
     assert comp[first]["JobState"] == "CANCELLED", comp[first]
     assert comp[second]["JobState"] == "COMPLETED", f"{comp[second]}\n{second_log}"
@@ -453,6 +458,10 @@ def test_readme_slurm_recipe_on_a_single_node_cluster(slurm, tmp_path):
           f"{rows_at_kill}/{GRID_POINTS} trials; jobs {' '.join(ids)}); batch phase "
           f"{time.monotonic() - t0 - phase1_s:.0f} s (client job {first} cancelled at "
           f"{len(before)}/{GRID_POINTS}, job {second} ran the other {GRID_POINTS - len(before)})")
+
+
+def _text(path):
+    return path.read_text(errors="replace") if path.exists() else f"({path.name} was not written)"
 
 
 def _mkdir(p):
