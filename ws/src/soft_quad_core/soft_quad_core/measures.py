@@ -91,6 +91,11 @@ sample t_0 to the last t_N; T = t_N - t_0.
     differs by yaw rate x its sideways offset, so cmd_vel's is measured at
     ``base_link``. Straight, it is the net speed; negative = backwards. Used
     by the gait map and the closed loop of soft_quad_gait.
+13. **Progress up a slope** and **height gained** (:func:`slope_progress`,
+    from 3-D positions): the displacement along the unit vector up the
+    incline, and the change of world z. On a slope the planar measures above
+    see the horizontal projection (cos(slope) of the distance along the
+    ground); these two give the distance along the ground and the climb.
 """
 from __future__ import annotations
 
@@ -113,7 +118,7 @@ __all__ = [
     "MeasureError", "Trajectory", "trajectory", "window_rates", "peak_speed", "peak_yaw_rate",
     "net_speed", "traced_path_length", "path_length_speed", "mean_yaw_rate", "mean_forward_speed",
     "achieved_turn_radius",
-    "per_turn_radius", "RunMeasures", "measure_run",
+    "per_turn_radius", "RunMeasures", "measure_run", "uphill_unit", "slope_progress",
 ]
 
 
@@ -399,3 +404,32 @@ def measure_run(t, x, y, yaw, *, turn_radius_m: float | None = 0.0,
         mean_angular_speed_per_turn_radius=per_turn_radius(r_mean, lam),
         notes=tuple(notes),
     )
+
+
+def uphill_unit(slope_rad: float, uphill_rad: float) -> np.ndarray:
+    """Unit vector up an incline of ``slope_rad`` rising towards the azimuth ``uphill_rad`` (0 = +x)."""
+    a, u = float(slope_rad), float(uphill_rad)
+    if not (math.isfinite(a) and math.isfinite(u) and 0.0 <= a < math.pi / 2):
+        raise MeasureError(f"slope must be finite and in [0, pi/2), got slope {slope_rad!r}, uphill {uphill_rad!r}")
+    return np.array([math.cos(a) * math.cos(u), math.cos(a) * math.sin(u), math.sin(a)])
+
+
+def slope_progress(xyz, slope_rad: float = 0.0, uphill_rad: float = 0.0) -> tuple[float, float]:
+    """(progress up the incline [m], height gained [m]) from the first to the last of (N, 3) positions.
+
+    **Progress up the incline** = (p_N - p_0) . u, with u the unit vector up
+    the plane (:func:`uphill_unit`): the distance travelled along the slope,
+    i.e. the horizontal displacement towards ``uphill_rad`` / cos(slope) for a
+    point that keeps its height above the plane; negative = it slid or walked
+    downhill. On level ground (slope 0) it is the horizontal displacement
+    towards ``uphill_rad``. **Height gained** = z_N - z_0 (world z, up).
+    Rows with a non-finite value are dropped; fewer than 2 left: MeasureError.
+    """
+    p = np.asarray(xyz, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise MeasureError(f"positions must be (N, 3), got shape {p.shape}")
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) < 2:
+        raise MeasureError("need at least 2 finite positions")
+    d = p[-1] - p[0]
+    return float(d @ uphill_unit(slope_rad, uphill_rad)), float(d[2])

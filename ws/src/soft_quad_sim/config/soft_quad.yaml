@@ -13,6 +13,8 @@ sim:
   body_height_m: 0.04
   robot_mass_kg: 0.85
   friction: 0.6
+  terrain:                       # the ground (soft_quad_sim/terrain.py), seeded: flat | slope | clutter | rough
+    kind: flat                   # e.g. kind: slope, slope_rad: 0.17; kind: rough, amplitude_m: 0.01, seed: 0
   friction_boost: 1.08
   restitution: 0.0
   gravity_mps2: 9.81

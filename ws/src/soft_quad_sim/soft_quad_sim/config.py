@@ -31,6 +31,11 @@ the way the paper's model is actuated (Sec. IV-B); "spring" makes every
 joint an explicit torsion spring k = K_b / w_k (eq. 9 distributed), i.e. a
 limb whose bend under a pure moment M is phi = M / K_b.
 
+Ground (``terrain``, :mod:`soft_quad_sim.terrain`): flat (default), an
+incline, boxes or a heightfield, given as a mapping (YAML ``terrain:``) or a
+spec string (``SimConfig(terrain="slope:0.17")``); its friction defaults
+to ``friction`` (the paper's mu = 0.6), times ``friction_boost`` in the engines.
+
 Numerical-stability settings (documented choices, see model.py): the
 explicit joint springs k_k = K_b/w_k at dt = 1/240 s are only stable when
 the discs' and couplers' *rotational* inertias are raised
@@ -55,6 +60,8 @@ import yaml
 
 from soft_quad_core import constants as C
 
+from .terrain import Terrain, as_terrain
+
 CONTROL_MODES = ("position", "spring")
 ENGINES = ("pybullet", "mujoco")
 
@@ -77,6 +84,7 @@ class SimConfig:
     robot_mass_kg: float = C.ROBOT_MASS_KG
     # --- environment ---
     friction: float = 0.6                                # mu_x = mu_y of the floor (Sec. IV-C)
+    terrain: Terrain = Terrain()                         # the ground (terrain.py); flat by default
     friction_boost: float = 1.08                         # the paper's ~8 % increase
     restitution: float = 0.0
     gravity_mps2: float = 9.81
@@ -99,10 +107,21 @@ class SimConfig:
     fall_tilt_rad: float = math.radians(60.0)
     fall_height_m: float = 0.0                           # 0 -> body-module radius (belly on floor)
 
+    def __post_init__(self):
+        # a mapping (YAML) or a spec string such as "slope:0.17" becomes a Terrain
+        if not isinstance(self.terrain, Terrain):
+            self.terrain = as_terrain(self.terrain)
+
     # derived -----------------------------------------------------------
     @property
+    def ground_mu(self) -> float:
+        """The ground's mu: the terrain's own ``friction``, else ``friction`` (the paper's 0.6)."""
+        return self.terrain.mu(self.friction)
+
+    @property
     def mu_effective(self) -> float:
-        return self.friction * self.friction_boost
+        """mu of the ground in the engines: the ground's mu times ``friction_boost``."""
+        return self.ground_mu * self.friction_boost
 
     @property
     def motor_torque_limit_nm(self) -> float:
@@ -174,10 +193,21 @@ class SimConfig:
                              "damped soft constraints; there is no coefficient of restitution)")
         if not 0 < self.fall_tilt_rad < math.pi:
             raise ValueError("SimConfig.fall_tilt_rad must be in (0, pi)")
+        if not isinstance(self.terrain, Terrain):
+            raise ValueError(f"SimConfig.terrain must be a Terrain, got {type(self.terrain).__name__}")
+        self.terrain.validate()
 
     # (de)serialisation ------------------------------------------------------
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """Plain dict of the fields; ``terrain`` as a nested dict, left out when it is the default flat
+        ground (so the dict, and the sweep's settings hashes, of a flat-ground config are those of a
+        config without terrain)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if self.terrain == Terrain():
+            del d["terrain"]
+        else:
+            d["terrain"] = self.terrain.to_dict()
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> SimConfig:
@@ -190,6 +220,12 @@ class SimConfig:
         kw = {}
         for k, v in d.items():
             default = names[k].default
+            if k == "terrain":
+                try:
+                    kw[k] = as_terrain(v)
+                except ValueError as e:
+                    raise ValueError(f"SimConfig.terrain: {e}") from None
+                continue
             try:
                 if isinstance(default, bool):
                     kw[k] = bool(v)

@@ -25,7 +25,8 @@ the public methods of :class:`SimEngine`:
 ``heel_positions()``              heel points of FR, FL, BL, BR (world)
 ``heel_positions_local()``        chain tips in each module's base frame {O_j}
 ``foot_contacts()``               ground contact and normal force per limb
-``body_contact()``                body module or a coupler on the floor
+``body_contact()``                body module or a coupler on the ground
+``ground_height(x, y)``           height of the terrain (``SimConfig.terrain``)
 ``joint_states()``                names, angles, velocities of the 40 joints
 ``sample()``                      all of the above a trial records, one call
 ``apply_tip_moment(...)``         external moment on a module's tip, one step
@@ -136,9 +137,14 @@ class SimEngine(abc.ABC):
 
         Start pose (Sec. V-C): the robot hangs in the given pose (default: the
         stance pose of the paper's best trot, :func:`default_stance_pose`),
-        level, with its base at the origin, lowered until its lowest point is
-        ``base_height_m`` above the floor (default 5 mm; 0 = touching). The
-        trial then lets it settle onto its limbs before the gait starts.
+        level (on a slope: its body parallel to the plane,
+        :meth:`~soft_quad_sim.terrain.Terrain.tilt_quaternion`), heading +x,
+        with its base above the origin, lowered onto the local ground until
+        the first of its colliding parts is ``base_height_m`` above it
+        (default 5 mm; 0 = touching): every colliding link's bounding box
+        clears the highest ground under its footprint
+        (:meth:`~soft_quad_sim.terrain.Terrain.max_height_over`) by at least
+        that. The trial then lets it settle onto its limbs before the gait starts.
         """
         if theta is None or phi is None:
             th0, ph0 = default_stance_pose()
@@ -215,6 +221,17 @@ class SimEngine(abc.ABC):
         return SimSample(self.time_s, pos, orn, lin, self.coupler_positions()[1], contact, force,
                          self.heel_positions(), self.body_contact())
 
+    def _start_height(self, aabbs, base_z: float, clearance_m: float) -> float:
+        """Base height that puts the robot, whose colliding links have the bounding boxes ``aabbs``
+        ((lo (3,), hi (3,)) pairs) with its base at ``base_z``, ``clearance_m`` above the local ground."""
+        t = self.config.terrain
+        lo = min(a[0][2] - t.max_height_over(a[0][0], a[1][0], a[0][1], a[1][1]) for a in aabbs)
+        return base_z - lo + clearance_m
+
+    def ground_height(self, x, y):
+        """Ground height [m] at horizontal positions (x, y): :meth:`soft_quad_sim.terrain.Terrain.height`."""
+        return self.config.terrain.height(x, y)
+
     def _module_to_world(self, module: int) -> np.ndarray:
         """Rotation {O_j} -> world of a module's base frame, with the body's commanded bend."""
         frames = M.module_base_frames(self.config, float(self._theta[M.B]), float(self._phi[M.B]))
@@ -236,7 +253,8 @@ class SimEngine(abc.ABC):
     # -- what an engine implements ------------------------------------------------
     @abc.abstractmethod
     def _reset_pose(self, q: np.ndarray, clearance_m: float) -> None:
-        """Joints at q, at rest, level, lowest point ``clearance_m`` above the floor; targets = q."""
+        """Joints at q, at rest, oriented by the terrain's tilt, ``clearance_m`` above the local ground
+        (:meth:`_start_height`); targets = q."""
 
     @abc.abstractmethod
     def _advance(self, n: int, q_block: np.ndarray | None) -> None:

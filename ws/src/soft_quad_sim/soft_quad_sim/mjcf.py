@@ -18,7 +18,12 @@ each other, so the robot's geoms collide with the floor only (contype 2 /
 conaffinity 1 against the floor's 1 / 2). The discs' visual cylinders do not
 collide.
 
-Friction: mu_eff = ``friction * friction_boost`` (the paper's +8 %). PyBullet
+Ground: the terrain of ``SimConfig.terrain`` (:func:`terrain_geoms`, the
+PyBullet engine's ground as MuJoCo geoms: a plane, tilted for a slope; box
+geoms for clutter; an hfield for rough ground), all of them with the floor's
+collision bits and friction.
+
+Friction: mu_eff = the ground's mu (``SimConfig.ground_mu``) x ``friction_boost`` (the paper's +8 %). PyBullet
 multiplies the floor's mu_eff by the links' 1.0; MuJoCo takes the larger of
 the two geoms' coefficients unless one geom has priority, so the floor has
 ``priority`` 1 and its mu_eff is used. Sliding friction only (condim 3; the
@@ -106,6 +111,55 @@ def spring_gains(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
     return cfg.bending_stiffness_nm_per_rad / w, cfg.module_damping_nms_per_rad / w
 
 
+def _ground(cfg: SimConfig) -> str:
+    """Attributes every ground geom shares: the ground's friction (with priority) and the floor's collision bits."""
+    return (f'friction="{cfg.mu_effective:.9g} 0 0" priority="1" contype="{FLOOR_CONTYPE}" '
+            f'conaffinity="{FLOOR_CONAFFINITY}"')
+
+
+def terrain_assets(cfg: SimConfig) -> list[str]:
+    """Asset lines of the terrain: the rough kind's hfield (heights normalised to [0, 1], MuJoCo's convention)."""
+    t = cfg.terrain
+    if t.kind != "rough":
+        return []
+    hf = t.heightfield()
+    n = hf.shape[0]
+    lo, span = float(hf.min()), float(hf.max() - hf.min())
+    data = (hf - lo) / span if span > 0 else np.zeros_like(hf)
+    half = (n - 1) / 2 * t.resolution_m
+    # MuJoCo's hfield: column j at x = -half + j * res; the elevation attribute's first row is at
+    # y = +half (MuJoCo flips it, as for an image), so the (y, x) grid goes in with its rows reversed
+    return [f'    <hfield name="rough" nrow="{n}" ncol="{n}" size="{half:.9g} {half:.9g} {max(span, 1e-9):.9g} 0.05" '
+            f'elevation="{" ".join(f"{v:.7g}" for v in data[::-1].ravel())}"/>',
+            '    <material name="rough" rgba="0.6 0.55 0.45 1"/>',
+            '    <material name="box" rgba="0.55 0.45 0.35 1"/>']
+
+
+def terrain_geoms(cfg: SimConfig) -> list[str]:
+    """Worldbody geoms of the terrain (``SimConfig.terrain``), the same ground as the PyBullet engine's.
+
+    flat: the plane z = 0; slope: that plane with its normal along the terrain's normal (through the
+    origin); clutter: the plane and one box geom per box; rough: the hfield on the plane z = min(height).
+    """
+    t = cfg.terrain
+    g = _ground(cfg)
+    if t.kind == "slope":
+        nx, ny, nz = t.normal
+        return [f'    <geom name="floor" type="plane" size="0 0 0.05" material="floor" zaxis="{_f((nx, ny, nz))}" '
+                f'{g}/>']
+    if t.kind == "rough":
+        return [f'    <geom name="floor" type="plane" size="0 0 0.05" material="floor" pos="0 0 {t.base_plane_z:.9g}" '
+                f'{g}/>',
+                f'    <geom name="rough" type="hfield" hfield="rough" material="rough" pos="0 0 {t.base_plane_z:.9g}" '
+                f'{g}/>']
+    out = [f'    <geom name="floor" type="plane" size="0 0 0.05" material="floor" {g}/>']
+    for i, b in enumerate(t.boxes()):
+        out.append(f'    <geom name="box{i}" type="box" pos="{_f((b.x, b.y, b.h / 2))}" '
+                   f'size="{_f((b.sx / 2, b.sy / 2, b.h / 2))}" euler="0 0 {b.yaw_rad:.9g}" '
+                   f'rgba="0.55 0.45 0.35 1" {g}/>')
+    return out
+
+
 def build_mjcf(cfg: SimConfig) -> str:
     """MJCF text of the quadruped on a floor (root body ``base_link`` = front coupler)."""
     cfg.validate()
@@ -142,9 +196,9 @@ def build_mjcf(cfg: SimConfig) -> str:
         '  </asset>',
         '  <worldbody>',
         '    <light pos="0 0 3" dir="0 0 -1" directional="true"/>',
-        f'    <geom name="floor" type="plane" size="0 0 0.05" material="floor" friction="{cfg.mu_effective:.9g} 0 0" '
-        f'priority="1" contype="{FLOOR_CONTYPE}" conaffinity="{FLOOR_CONAFFINITY}"/>',
     ]
+    out[out.index('  </asset>'):out.index('  </asset>')] = terrain_assets(cfg)
+    out += terrain_geoms(cfg)
 
     def coupler(name: str) -> str:
         ib = (cs * mc * (cy * cy + cz * cz) / 12, cs * mc * (cx * cx + cz * cz) / 12,

@@ -163,10 +163,11 @@ class MuJoCoSim(SimEngine):
     def _reset_pose(self, q, clearance_m) -> None:
         m, d = self._m, self._d
         mujoco.mj_resetData(m, d)
-        d.qpos[0:7] = (0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+        x, y, z, w = self.config.terrain.tilt_quaternion()
+        d.qpos[0:7] = (0.0, 0.0, 1.0, w, x, y, z)
         d.qpos[self._qadr] = q
         mujoco.mj_kinematics(m, d)
-        d.qpos[2] = 1.0 - self._lowest_point_z() + clearance_m
+        d.qpos[2] = self._start_height(self._geom_aabbs(), 1.0, clearance_m)
         if self._position_mode:
             self._applied[:] = q[self._to_tree]
         else:
@@ -178,16 +179,19 @@ class MuJoCoSim(SimEngine):
         mujoco.mj_forward(m, d)
         d.warning.number[:] = 0
 
-    def _lowest_point_z(self) -> float:
+    def _geom_aabbs(self) -> list:
+        """World bounding boxes (lo, hi) of the robot's colliding geoms (spheres and boxes)."""
         m, d = self._m, self._d
-        lo = math.inf
+        out = []
         for g in self._collision_geoms:
             size = m.geom_size[g]
+            c = d.geom_xpos[g]
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
-                lo = min(lo, d.geom_xpos[g, 2] - size[0])
+                half = np.full(3, size[0])
             else:   # box: half sizes along the geom axes
-                lo = min(lo, d.geom_xpos[g, 2] - float(np.abs(d.geom_xmat[g].reshape(3, 3)[2, :]) @ size))
-        return lo
+                half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ size
+            out.append((c - half, c + half))
+        return out
 
     def _advance(self, n: int, q_block) -> None:
         if self._position_mode:

@@ -130,16 +130,8 @@ class PyBulletSim(SimEngine):
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         if self.gui:
             p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 0, physicsClientId=c)
-        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        plane_vis = p.createVisualShape(p.GEOM_PLANE, rgbaColor=[0.85, 0.85, 0.8, 1], physicsClientId=c)
-        with _bullet_stdout_silenced():
-            # Bullet prints "No default visual for URDF_GEOM_PLANE" here, without a newline, straight
-            # to fd 1 (it then draws its checkered floor all the same); the text glued itself to the
-            # next log line and garbled progress bars
-            self._plane = p.createMultiBody(0, plane_shape, plane_vis, physicsClientId=c)
-        # Bullet multiplies the two bodies' friction coefficients: floor mu_eff x links 1.0
-        p.changeDynamics(self._plane, -1, lateralFriction=cfg.mu_effective, restitution=cfg.restitution,
-                         physicsClientId=c)
+        self._ground = self._build_ground()
+        self._plane = self._ground[0]
         # unique file name: loadURDF caches by file name
         _N_SIM += 1
         fd, path = tempfile.mkstemp(prefix=f"soft_quad_{os.getpid()}_{_N_SIM}_", suffix=".urdf")
@@ -194,26 +186,71 @@ class PyBulletSim(SimEngine):
         self._pending_torques = []
         self.reset()
 
+    def _build_ground(self) -> list[int]:
+        """The terrain's bodies (``SimConfig.terrain``; the first is the plane), with the ground's friction.
+
+        flat: the plane z = 0; slope: that plane rotated by the terrain's tilt about the origin;
+        clutter: the plane and one static box body per box; rough: a heightfield collision shape on the
+        plane z = min(height). Bullet multiplies the two bodies' friction coefficients: ground mu_eff x
+        links 1.0.
+        """
+        p, c, cfg = self._p, self._cid, self.config
+        t = cfg.terrain
+        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        plane_vis = p.createVisualShape(p.GEOM_PLANE, rgbaColor=[0.85, 0.85, 0.8, 1], physicsClientId=c)
+        with _bullet_stdout_silenced():
+            # Bullet prints "No default visual for URDF_GEOM_PLANE" here, without a newline, straight
+            # to fd 1 (it then draws its checkered floor all the same); the text glued itself to the
+            # next log line and garbled progress bars
+            plane = p.createMultiBody(0, plane_shape, plane_vis, basePosition=[0, 0, t.base_plane_z],
+                                      baseOrientation=t.tilt_quaternion().tolist(), physicsClientId=c)
+        bodies = [plane]
+        for b in t.boxes():
+            half = [b.sx / 2, b.sy / 2, b.h / 2]
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.45, 0.35, 1],
+                                      physicsClientId=c)
+            orn = [0.0, 0.0, math.sin(b.yaw_rad / 2), math.cos(b.yaw_rad / 2)]
+            bodies.append(p.createMultiBody(0, col, vis, basePosition=[b.x, b.y, b.h / 2], baseOrientation=orn,
+                                            physicsClientId=c))
+        if t.kind == "rough":
+            hf = t.heightfield()
+            n = hf.shape[0]
+            # Bullet's index is x + y * rows (rows along x): the (y, x) grid flattened row-major
+            col = p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[t.resolution_m, t.resolution_m, 1.0],
+                                         heightfieldData=hf.ravel().tolist(), numHeightfieldRows=n,
+                                         numHeightfieldColumns=n, physicsClientId=c)
+            # Bullet centres the heightfield's height range on the body origin
+            body = p.createMultiBody(0, col, basePosition=[0, 0, 0.5 * (float(hf.min()) + float(hf.max()))],
+                                     physicsClientId=c)
+            p.changeVisualShape(body, -1, rgbaColor=[0.6, 0.55, 0.45, 1], physicsClientId=c)
+            bodies.append(body)
+        for body in bodies:
+            p.changeDynamics(body, -1, lateralFriction=cfg.mu_effective, restitution=cfg.restitution,
+                             physicsClientId=c)
+        return bodies
+
     # -- SimEngine: commands and stepping -------------------------------------------
     def _reset_pose(self, q, clearance_m) -> None:
         p, c = self._p, self._cid
-        p.resetBasePositionAndOrientation(self._robot, [0, 0, 1.0], [0, 0, 0, 1], physicsClientId=c)
+        orn = self.config.terrain.tilt_quaternion().tolist()
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, 1.0], orn, physicsClientId=c)
         p.resetBaseVelocity(self._robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         for i, qi in zip(self._idx, q):
             p.resetJointState(self._robot, i, float(qi), 0.0, physicsClientId=c)
-        lo = self._lowest_point_z()
-        p.resetBasePositionAndOrientation(self._robot, [0, 0, 1.0 - lo + clearance_m], [0, 0, 0, 1],
-                                          physicsClientId=c)
+        z = self._start_height(self._link_aabbs(), 1.0, clearance_m)
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, z], orn, physicsClientId=c)
         self._applied = q.copy()
 
-    def _lowest_point_z(self) -> float:
+    def _link_aabbs(self) -> list:
+        """Bounding boxes (lo, hi) of the base and of every link that has a collision shape."""
         p, c = self._p, self._cid
-        zs = [p.getAABB(self._robot, -1, physicsClientId=c)[0][2]]
+        out = [p.getAABB(self._robot, -1, physicsClientId=c)]
         for i in range(p.getNumJoints(self._robot, physicsClientId=c)):
             aabb = p.getAABB(self._robot, i, physicsClientId=c)
             if aabb[0][2] < aabb[1][2]:
-                zs.append(aabb[0][2])
-        return float(min(zs))
+                out.append(aabb)
+        return out
 
     def _advance(self, n: int, q_block) -> None:
         if n == 0:
@@ -336,7 +373,10 @@ class PyBulletSim(SimEngine):
         return (list(self._joint_names), np.array([s[0] for s in st]), np.array([s[1] for s in st]))
 
     def _contact_points(self):
-        return self._p.getContactPoints(bodyA=self._robot, bodyB=self._plane, physicsClientId=self._cid)
+        if len(self._ground) == 1:
+            return self._p.getContactPoints(bodyA=self._robot, bodyB=self._plane, physicsClientId=self._cid)
+        # the robot does not collide with itself: every contact of its links is with the ground
+        return self._p.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
 
     def foot_contacts(self, points=None) -> tuple[np.ndarray, np.ndarray]:
         pts = self._contact_points() if points is None else points

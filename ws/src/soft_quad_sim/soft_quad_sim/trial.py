@@ -38,12 +38,19 @@ Metric definitions (documented choices):
   v ~ 0.38 m/s (0.378/0.4^2 = 2.36), i.e. |yaw rate| / |lambda| in
   rad m^-1 s^-1 (the paper's "rad/ms" read as rad/(m*s)). NaN for a
   straight gait (lambda = 0).
-* ``roll_max_rad`` / ``pitch_max_rad``: largest |roll| / |pitch| of base_link.
-  ``min_body_height_m``: lowest coupler-centre height.
-* ``fell``: |roll| or |pitch| above ``SimConfig.fall_tilt_rad`` (60 deg), or a
-  coupler centre below ``SimConfig.fall_height_m`` (default: the body height
-  h = 4 cm, i.e. the body is within 2 cm of the floor: it lies on its belly).
+* ``roll_max_rad`` / ``pitch_max_rad``: largest |roll| / |pitch| of base_link
+  relative to the ground plane (``SimConfig.terrain``: the incline of a
+  slope, level for every other kind). ``min_body_height_m``: lowest
+  coupler-centre height above the ground under it (``Terrain.height``).
+* ``fell``: that |roll| or |pitch| above ``SimConfig.fall_tilt_rad`` (60 deg), or a
+  coupler centre below ``SimConfig.fall_height_m`` above the ground (default: the body height
+  h = 4 cm, i.e. the body is within 2 cm of the ground: it lies on its belly).
   ``fell_time_s`` is the gait time of the first such sample.
+* ``slope_progress_m``: displacement of the body centre up the ground
+  plane (``soft_quad_core.measures.slope_progress``; on a slope the distance
+  along the incline, elsewhere the horizontal displacement towards the
+  terrain's ``uphill_rad``); ``slope_speed_mps`` = that / duration;
+  ``height_gained_m``: the body centre's change of height.
 * ``slip_m``: total horizontal sliding of the heels on the floor: for every
   limb and every pair of consecutive samples in which that limb's heel
   touches the floor, the horizontal displacement of the heel point (tip of
@@ -63,6 +70,7 @@ explosion: speed above 20 m/s or the body more than 2 m up).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -72,12 +80,14 @@ import numpy as np
 
 from soft_quad_core.checks import is_finite_number as _finite
 from soft_quad_core.curves import blend_from_pose
+from soft_quad_core.measures import slope_progress
 from soft_quad_gait.gaits import Gait, GaitError
 from soft_quad_gait.kinematics import UnreachableError
 
 from . import model as M
 from .config import SimConfig
 from .engine import SimEngine, SimError, make_engine
+from .terrain import as_terrain
 
 SETTLE_S = 1.0
 START_BLEND_S = 0.5
@@ -144,6 +154,10 @@ class TrialResult:
     yaw_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     base_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    slope_progress_m: float = float("nan")
+    slope_speed_mps: float = float("nan")
+    height_gained_m: float = float("nan")
+    terrain: str = "flat"
     message: str = ""
     sample_period_s: float = 0.0
     duty_factor_measured: list = field(default_factory=list)
@@ -211,6 +225,14 @@ def yaw_roll_pitch(q) -> tuple[float, float, float]:
     pitch = math.asin(s)
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return yaw, roll, pitch
+
+
+def _quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a * b of quaternions (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
 def _is_ik_error(e: BaseException) -> bool:
@@ -290,6 +312,10 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
                             "base")}
     outcome, msg, fell_t = "ok", "", None
     yaw_unwrapped = prev_yaw = None
+    terrain = cfg.terrain
+    level = terrain.kind == "flat"
+    # orientation relative to the ground plane: conj(tilt) * q
+    tx, ty, tz, tw = terrain.tilt_quaternion()
     k = 0
     while True:
         s = sim.sample()
@@ -303,12 +329,18 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
             outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pos[2]:.2f} m)"
             break
         yaw, roll, pitch = yaw_roll_pitch(orn)
+        if terrain.kind == "slope":
+            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), orn))
         if prev_yaw is None:
             yaw_unwrapped = yaw
         else:
             yaw_unwrapped += (yaw - prev_yaw + math.pi) % (2 * math.pi) - math.pi
         prev_yaw = yaw
-        h = min(pos[2], back[2])
+        if level:
+            h = min(pos[2], back[2])
+        else:
+            g = terrain.height(np.array([pos[0], back[0]]), np.array([pos[1], back[1]]))
+            h = min(pos[2] - g[0], back[2] - g[1])
         cols["t"].append(k * dt)
         cols["centre"].append(0.5 * (pos + back))
         cols["base"].append(np.array(pos, dtype=float))
@@ -379,12 +411,19 @@ def trial_metrics(res: TrialResult, traj: Trajectory, plan: TrialPlan) -> None:
     res.yaw_rad = traj.yaw_rad.copy()
     res.time_s = traj.time_s.copy()
     res.base_xy = traj.base_xyz[:, :2].copy()
+    t = cfg.terrain
+    res.terrain = t.spec()
+    if len(traj) > 1:
+        res.slope_progress_m, res.height_gained_m = slope_progress(
+            traj.centre_xyz, t.slope_rad if t.kind == "slope" else 0.0, t.uphill_rad)
+        res.slope_speed_mps = res.slope_progress_m / T_used
 
 
 def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
               stop_on_fall: bool = True, settle_s: float = SETTLE_S,
               start_blend_s: float = START_BLEND_S,
-              sim_factory: Callable[[SimConfig], SimEngine] | None = None) -> TrialResult:
+              sim_factory: Callable[[SimConfig], SimEngine] | None = None,
+              terrain=None) -> TrialResult:
     """Run ``params`` (soft_quad_gait.gaits.GaitParams) for ``duration_s`` s; never raises for a bad gait.
 
     ``start_blend_s``: the gait's first ``start_blend_s`` seconds are cross-faded
@@ -393,11 +432,25 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
     ``sim_factory``: builds the engine from the SimConfig (default
     :func:`soft_quad_sim.engine.make_engine`, i.e. ``config.engine``), e.g. an
     engine with non-default constructor arguments for a study.
+    ``terrain``: the ground (a :class:`soft_quad_sim.terrain.Terrain`, a
+    mapping of its fields or a spec string such as ``"slope:0.17"``) in place
+    of ``config.terrain``; a bad one gives outcome "invalid".
     """
     wall0 = time.perf_counter()
+    if terrain is not None:
+        try:
+            config = dataclasses.replace(config if config is not None else SimConfig(), terrain=as_terrain(terrain))
+        except (ValueError, TypeError) as e:
+            return TrialResult(outcome="invalid", params=_params_dict(params),
+                               duration_s=float(duration_s) if _finite(duration_s) else 0.0,
+                               message=f"bad terrain: {e}", terrain=str(terrain))
     res = TrialResult(outcome="invalid", params=_params_dict(params),
                       duration_s=float(duration_s) if _finite(duration_s) else 0.0,
                       engine=str(getattr(config if config is not None else SimConfig(), "engine", "")))
+    try:
+        res.terrain = config.terrain.spec() if config is not None else "flat"
+    except Exception:
+        res.terrain = "?"
     try:
         plan = plan_trial(params, duration_s, config, settle_s, start_blend_s)
     except TrialRejected as e:
