@@ -131,9 +131,10 @@ def graph_values(args, out_dir: Path) -> dict:
     # the effective gait parameters go into the bag, so that the analysis can tell the
     # commanded parameters (D, f, ...) from what it measures
     effective = effective_gait(args).to_dict()
-    meta = ([f"profile={args.profile}", f"duration_s={args.duration_s:g}", f"engine={args.engine}"]
+    meta = ([f"profile={args.profile}", f"duration_s={args.duration_s:g}", f"engine={args.engine}",
+             f"terrain={args.terrain}"]
             + [f"{k}={v}" for k, v in effective.items()])
-    return {**gait, "engine": args.engine, "real_time_factor": 0.0 if args.fast else 1.0,
+    return {**gait, "engine": args.engine, "terrain": args.terrain, "real_time_factor": 0.0 if args.fast else 1.0,
             "gui": bool(args.gui),
             "video": str(out_dir / "gait.gif") if args.video else "", "record": True,
             "bag": str(out_dir / "bag"), "metadata": meta}
@@ -251,6 +252,31 @@ def _num(d: dict, *path, default=float("nan")) -> float:
         return float(d)
     except (TypeError, ValueError):
         return default
+
+
+def terrain_summary(summary: dict, spec: str) -> dict:
+    """The ground of the run and base_link's progress over it: up the incline and height gained
+    (``soft_quad_core.measures.slope_progress`` of the odom's first and last positions)."""
+    from soft_quad_core.measures import slope_progress
+    from soft_quad_sim.terrain import parse_spec
+
+    t = parse_spec(spec)
+    out = {"spec": t.spec(), "kind": t.kind, "slope_rad": t.slope_rad if t.kind == "slope" else 0.0,
+           "uphill_rad": t.uphill_rad, "slope_progress_m": None, "slope_speed_mps": None, "height_gained_m": None}
+    m = summary.get("motion") or {}
+    if m.get("start_xyz_m") and m.get("end_xyz_m"):
+        prog, dz = slope_progress([m["start_xyz_m"], m["end_xyz_m"]], out["slope_rad"], t.uphill_rad)
+        T = m.get("duration_s") or 0.0
+        out.update(slope_progress_m=prog, height_gained_m=dz, slope_speed_mps=prog / T if T > 0 else None)
+    return out
+
+
+def terrain_line(t: dict) -> str:
+    """One line of the run's progress over its ground (:func:`terrain_summary`)."""
+    def cm(v, spec=".1f"):
+        return "—" if v is None else format(100.0 * v, spec)
+    return (f"  terrain {t['spec']}: base_link moved {cm(t['slope_progress_m'])} cm up the ground plane "
+            f"({cm(t['slope_speed_mps'], '.2f')} cm/s), height gained {cm(t['height_gained_m'])} cm\n")
 
 
 def headline(summary: dict) -> dict:
@@ -385,7 +411,10 @@ def report_lines(h: dict, profile: str, paper: dict | None = None) -> list[str]:
 
 def _print_report(h: dict, out_dir: Path, args, paper: dict, source: str) -> None:
     lines = ["", f"soft_quad main job: {args.profile}, {args.duration_s:g} s of sim time in {args.engine} "
-             f"-> {out_dir}", ""]
+             f"on {args.terrain} ground -> {out_dir}", ""]
+    if args.terrain != "flat":
+        lines += ["  (the paper's columns are its flat-ground figures; on a slope the speeds are horizontal: "
+                  "see summary.json's terrain entry for the progress along the incline)", ""]
     lines += report_lines(h, args.profile, paper)
     lines += ["", f"  {source}",
               "  speeds of base_link from the bag's odom (soft_quad_core.measures): the peak over a window, "
@@ -414,6 +443,11 @@ def parse_args(argv=None):
     ap.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet",
                     help="physics engine of the sim node: pybullet (the paper's, default) or mujoco "
                          "(the same robot, several times faster)")
+    ap.add_argument("--terrain", default="flat", metavar="SPEC",
+                    help="the ground, KIND[:VALUE][,key=value...]: flat (default), slope:ANGLE_RAD "
+                         "(slope:0.17 = 10 deg uphill along the start heading), clutter:MAX_BOX_HEIGHT_M, "
+                         "rough:RMS_HEIGHT_M; keys are soft_quad_sim.terrain.Terrain fields, e.g. "
+                         "rough:0.01,correlation_m=0.05,seed=3 or slope:0.17,friction=0.8")
     ap.add_argument("--gui", action="store_true", help="the engine's GUI window (needs a display)")
     ap.add_argument("--no-video", dest="video", action="store_false", help="do not write gait.gif")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
@@ -441,6 +475,11 @@ def parse_args(argv=None):
             ap.error(f"--{name.replace('_', '-')} must be a positive finite number, got {v}")
     if args.timeout_s is not None and not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
         ap.error(f"--timeout-s must be a positive finite number, got {args.timeout_s}")
+    from soft_quad_sim.terrain import parse_spec
+    try:   # the ground, before any node starts; normalised to its canonical spec
+        args.terrain = parse_spec(args.terrain).spec()
+    except ValueError as e:
+        ap.error(f"--terrain: {e}")
     if math.isfinite(args.omega_d) and math.pi < args.omega_d <= math.pi + 1e-3:
         args.omega_d = math.pi   # pi typed with a few digits
     # every gait option against the gait library's own ranges and checks, before any node starts
@@ -464,6 +503,7 @@ def main(argv=None) -> int:
         _paper, source = paper_figures(args, params)
         from soft_quad_analysis.summary import format_gait_parameters
         print(f"[main_job] dry run: profile {args.profile}, {args.duration_s:g} s of sim time, "
+              f"terrain {args.terrain}, "
               f"{'as fast as possible' if args.fast else 'real time'}{', GUI' if args.gui else ''}\n"
               f"  gait: {format_gait_parameters(params.to_dict())}\n  {source}")
         return 0
@@ -536,7 +576,9 @@ def main(argv=None) -> int:
     paper, source = paper_figures(args, effective_gait(args))
     s["headline"] = h
     s["paper"] = {**PAPER, "compared_with": source, "figures": paper}
-    s["run"] = {"profile": args.profile, "engine": args.engine, "duration_s": args.duration_s,
+    s["terrain"] = terrain_summary(s, args.terrain)
+    s["run"] = {"profile": args.profile, "engine": args.engine, "terrain": args.terrain,
+                "duration_s": args.duration_s,
                 "wall_time_s": wall,
                 "real_time": not args.fast, "node_exit_codes": codes, "timing": timing.figures()}
     (out_dir / "summary.json").write_text(summ.to_json(s))
@@ -545,6 +587,8 @@ def main(argv=None) -> int:
     except Exception as e:  # plots are a convenience; the summary stands without them
         print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
     _print_report(h, out_dir, args, paper, source)
+    if args.terrain != "flat":
+        print(terrain_line(s["terrain"]))
     print(timing.report(args.fast))
     return 0 if status == "done" else 130
 

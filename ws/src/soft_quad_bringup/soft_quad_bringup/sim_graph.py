@@ -60,6 +60,8 @@ ARGS: dict[str, Arg] = {
     "heel_offset_m": Arg(float, None, "d in eq. (24) [m]; 0.08 reproduces the paper's turns"),
     "omega_d_rad": Arg(float, None, "crawl phase shift omega_d [rad], in [0, pi]"),
     "engine": Arg(str, None, "sim physics engine: pybullet (the paper's) | mujoco (default: its parameter file's)"),
+    "terrain": Arg(str, None, "sim ground: flat | slope:0.17 | clutter:0.02 | rough:0.01,seed=3 "
+                   "(soft_quad_sim.terrain spec; default: its parameter file's, flat)"),
     "real_time_factor": Arg(float, 1.0, "sim s per wall s; 0 = as fast as possible"),
     "gui": Arg(bool, False, "the sim engine's GUI window (needs a display)"),
     "video": Arg(str, "", "write the sim's headless video here (.gif; .mp4 with imageio-ffmpeg); '' = none"),
@@ -106,7 +108,7 @@ GRAPH: tuple[NodeDef, ...] = (
     NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, waits_for_odom=True,
             params={"lockstep": True, "lockstep_period_s": 1.0 / CONTROL_RATE_HZ,
                     "clock_period_s": CLOCK_PERIOD_S},
-            args={"engine": "engine", "real_time_factor": "real_time_factor", "gui": "gui",
+            args={"engine": "engine", "terrain": "terrain", "real_time_factor": "real_time_factor", "gui": "gui",
                   "record_path": "video"}),
     # the gait generator subscribes odom too (its closed loop): counted, so the sim cannot start
     # before the recorder has subscribed

@@ -5,6 +5,7 @@ sim:
     engine: ""               # "" = the config file's (default pybullet); pybullet | mujoco
     gui: false
     config_file: ""          # a SimConfig YAML such as config/soft_quad.yaml; "" = defaults
+    terrain: ""              # "" = the config file's (default flat); e.g. slope:0.17 | clutter:0.02 | rough:0.01,seed=3
     time_step_s: 0.004166666666666667
     state_every_n_steps: 4
     actuator_lag_s: 0.0

@@ -3,6 +3,10 @@
 Engine: parameter ``engine`` (``pybullet``, the paper's, or ``mujoco``, the
 same robot several times faster; '' = the config file's ``engine``, default
 pybullet). Both publish the same topics with the same frames and joint names.
+Ground: parameter ``terrain``, a spec string (``slope:0.17``, ``rough:0.01``,
+:func:`soft_quad_sim.terrain.parse_spec`; '' = the config file's ``terrain``,
+default flat). Odometry stays in the world-fixed ``odom`` frame (z up), so on
+a slope its pose climbs and pitches with the robot.
 
 Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 (rosgraph_msgs/Clock) whenever sim time crosses a multiple of
@@ -72,6 +76,7 @@ from soft_quad_msgs.msg import FootContacts, LimbCurves
 from .config import SimConfig
 from .engine import SimError, make_engine, quat_to_matrix, validate_curves
 from .lockstep import CommandSchedule, Pacer, SimProfile
+from .terrain import parse_spec
 
 
 def _stamp(t: float):
@@ -93,6 +98,9 @@ class SimNode(Node):
                 read_only=True, choices=("", "pybullet", "mujoco"))
         declare(self, "gui", False, "the engine's GUI (PyBullet GUI, MuJoCo viewer; needs a display)", read_only=True)
         declare(self, "config_file", "", "SimConfig YAML ('' = Table II defaults)", read_only=True)
+        declare(self, "terrain", "", "the ground as a spec KIND[:VALUE][,key=value...]: flat | slope:0.17 | "
+                "clutter:0.02 | rough:0.01,seed=3 (soft_quad_sim.terrain); '' = the config file's (default flat)",
+                read_only=True)
         declare(self, "time_step_s", 1.0 / 240.0, "physics time step [s]", 1e-4, 0.02)
         declare(self, "state_every_n_steps", 4, "publish odom/joint_states/foot_contacts every n steps", 1, 1000)
         declare(self, "actuator_lag_s", 0.0, "first-order actuator lag [s]; 0 = off", 0.0, 10.0)
@@ -133,6 +141,9 @@ class SimNode(Node):
             engine = str(gp("engine").value)
             if engine:
                 cfg.engine = engine
+            terrain = str(gp("terrain").value).strip()
+            if terrain:
+                cfg.terrain = parse_spec(terrain)
             cfg.validate()
         except Exception as e:
             raise ValueError(f"bad configuration: {e}") from None
@@ -192,7 +203,8 @@ class SimNode(Node):
         self.timer = None
         self._make_timer()
         self.get_logger().info(
-            f"sim ready: {cfg.engine}, {cfg.control_mode} mode, dt = {cfg.time_step_s:.5f} s, "
+            f"sim ready: {cfg.engine}, {cfg.control_mode} mode, terrain {cfg.terrain.spec()}, "
+            f"dt = {cfg.time_step_s:.5f} s, "
             f"real_time_factor = {self.rtf:g}{', GUI' if self.sim.gui else ''}")
 
     # -- parameters / inputs -------------------------------------------------

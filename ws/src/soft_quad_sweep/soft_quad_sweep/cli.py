@@ -9,6 +9,7 @@ Examples::
     soft_quad_sweep run -o eq20.csv --delta-t-mode eq20 --k-minus-d 0.3333
     soft_quad_sweep run -o table_iv_mujoco.parquet --engine mujoco      # the grid in minutes
     soft_quad_sweep run -o mj.parquet --engine mujoco --confirm pybullet --report rep/
+    soft_quad_sweep run -o rough.csv --terrain rough:0.01,seed=3 --axis frequency_hz=0.65,0.8   # on rough ground
     soft_quad_sweep report table_iv.parquet -d report/
     soft_quad_sweep optimise --objective speed --trials 60 --seed 1 -o best_speed.yaml
     soft_quad_sweep gait-map -o gait_map.json --work gait_map_work/   # gait_generator's cmd_vel map
@@ -91,6 +92,10 @@ def _add_trial_args(p):
     t.add_argument("--engine", choices=("pybullet", "mujoco"), default=None,
                    help="simulator engine (default: the SimConfig's, pybullet): pybullet is the paper's "
                         "engine, mujoco the same robot several times faster")
+    t.add_argument("--terrain", default=None, metavar="SPEC",
+                   help="the ground of every trial, KIND[:VALUE][,key=value...] (soft_quad_sim.terrain): "
+                        "flat, slope:0.17 (rad), clutter:0.02 (max box height m), rough:0.01 (RMS height m), "
+                        "e.g. rough:0.01,seed=3 (default: the SimConfig's, flat)")
     t.add_argument("--trial-fn", default=None, metavar="MODULE:FUNC",
                    help=argparse.SUPPRESS)  # developer hook; default soft_quad_sim.trial:run_trial
 
@@ -125,9 +130,27 @@ def trial_settings(args) -> dict:
     if args.engine:
         from .two_stage import settings_with_engine
         s = settings_with_engine(s, args.engine)
+    if getattr(args, "terrain", None):
+        s = settings_with_terrain(s, args.terrain)
     if args.trial_fn:
         s["trial_fn"] = args.trial_fn
     return s
+
+
+def settings_with_terrain(settings: dict, spec: str) -> dict:
+    """The trial settings with ``SimConfig.terrain`` set from a terrain spec (GridError if it is bad)."""
+    from soft_quad_sim.config import SimConfig
+    from soft_quad_sim.terrain import parse_spec
+
+    try:
+        terrain = parse_spec(spec)
+    except ValueError as e:
+        raise GridError(f"--terrain: {e}") from None
+    base = settings.get("sim_config")
+    cfg = SimConfig.from_dict(base) if isinstance(base, dict) else SimConfig()
+    cfg.terrain = terrain
+    cfg.validate()
+    return {**settings, "sim_config": cfg.to_dict()}
 
 
 #: `run` asks before a grid larger than this when it is attached to a terminal
