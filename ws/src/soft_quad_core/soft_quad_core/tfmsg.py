@@ -3,9 +3,10 @@
 A TF message of the whole robot has about 50 transforms; building it as
 Python message objects costs a few hundred attribute writes per publish.
 :class:`TfMessageTemplate` serialises the message once (rclpy's own CDR
-serialiser) with a distinct marker in every stamp and pose field, finds each
-marker's byte offset, and then writes new stamps and poses into a copy of
-those bytes with two numpy assignments. rclpy publishes the bytes as they are
+serialiser) with a distinct marker in every stamp and pose field, computes
+each field's byte offset from the CDR alignment rules and checks that the
+marker is there, and then writes new stamps and poses into a copy of those
+bytes with numpy assignments. rclpy publishes the bytes as they are
 (``Publisher.publish`` takes serialised messages).
 """
 from __future__ import annotations
@@ -43,19 +44,31 @@ class TfMessageTemplate:
             msg.transforms.append(t)
         raw = serialize_message(msg)
         self._buf = bytearray(raw)
-
-        def find(pattern: bytes) -> int:
-            at = raw.find(pattern)
-            if at < 0 or raw.find(pattern, at + 1) >= 0:
-                raise RuntimeError("TFMessage template: a marker is not unique in the CDR bytes")
-            return at
-
-        f64 = np.array([[find(np.float64(v).tobytes()) for v in row] for row in markers])
-        sec = np.array([find(np.uint32(0x5A000000 + i).tobytes()) for i in range(n)])
-        nsec = np.array([find(np.uint32(0x3B000000 + i).tobytes()) for i in range(n)])
-        # CDR aligns float64 to 8 and (u)int32 to 4 bytes counted after the 4-byte encapsulation header
-        if ((f64 - 4) % 8).any() or (sec % 4).any() or (nsec % 4).any() or raw[:2] != b"\x00\x01":
-            raise RuntimeError("TFMessage template: unexpected CDR layout (not little-endian CDR)")
+        if raw[:2] != b"\x00\x01":
+            raise RuntimeError("TFMessage template: not little-endian CDR")
+        # the field offsets of XCDR1 (alignment counted from the end of the 4-byte encapsulation header)
+        def align(at: int, n: int) -> int:
+            return at + (-(at - 4)) % n
+        at = 8                                   # header + the transforms' sequence length
+        sec, nsec, f64 = [], [], []
+        for p, c in zip(parents, children):
+            at = align(at, 4)
+            sec.append(at)
+            nsec.append(at + 4)
+            at += 8
+            for text in (p, c):
+                at = align(at, 4) + 4 + len(text.encode("utf-8")) + 1
+            at = align(at, 8)
+            f64.append([at + 8 * k for k in range(7)])
+            at += 56
+        f64, sec, nsec = np.array(f64), np.array(sec), np.array(nsec)
+        # check the offsets against the markers written (padding bytes are not read)
+        ok = (len(raw) >= at
+              and all(np.frombuffer(raw, "<f8", 1, o)[0] == v for o, v in zip(f64.ravel(), markers.ravel()))
+              and all(np.frombuffer(raw, "<u4", 1, o)[0] == 0x5A000000 + i for i, o in enumerate(sec))
+              and all(np.frombuffer(raw, "<u4", 1, o)[0] == 0x3B000000 + i for i, o in enumerate(nsec)))
+        if not ok:
+            raise RuntimeError("TFMessage template: unexpected CDR layout")
         self._f64_index = (f64 - 4) // 8
         self._sec_index = sec // 4
         self._nsec_index = nsec // 4
