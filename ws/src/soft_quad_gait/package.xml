@@ -11,6 +11,8 @@
   <exec_depend>soft_quad_core</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>soft_quad_msgs</exec_depend>
@@ -18,6 +20,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yourdfpy-pip</test_depend>
   <!-- property-based tests (tests/gait); rosdep key python3-hypothesis = Debian/Ubuntu python3-hypothesis -->
   <test_depend>python3-hypothesis</test_depend>
 

@@ -60,12 +60,17 @@ ARGS: dict[str, Arg] = {
     "heel_offset_m": Arg(float, None, "d in eq. (24) [m]; 0.08 reproduces the paper's turns"),
     "omega_d_rad": Arg(float, None, "crawl phase shift omega_d [rad], in [0, pi]"),
     "engine": Arg(str, None, "sim physics engine: pybullet (the paper's) | mujoco (default: its parameter file's)"),
+    "terrain": Arg(str, None, "sim ground: flat | slope:0.17 | clutter:0.02 | rough:0.01,seed=3 "
+                   "(soft_quad_sim.terrain spec; default: its parameter file's, flat)"),
     "real_time_factor": Arg(float, 1.0, "sim s per wall s; 0 = as fast as possible"),
     "gui": Arg(bool, False, "the sim engine's GUI window (needs a display)"),
     "video": Arg(str, "", "write the sim's headless video here (.gif; .mp4 with imageio-ffmpeg); '' = none"),
     "record": Arg(bool, True, "record a bag of every topic"),
     "bag": Arg(str, "", "bag directory ('' = ./rosbag2_<time>)"),
     "metadata": Arg(list, None, "KEY=VALUE entries stored in the bag's custom data"),
+    "foxglove": Arg(bool, False, "serve the live graph to Foxglove (foxglove_bridge, WebSocket)"),
+    "foxglove_port": Arg(int, 8765, "TCP port of the Foxglove WebSocket server"),
+    "foxglove_host": Arg(str, "127.0.0.1", "interface the Foxglove server listens on (0.0.0.0: all)"),
 }
 
 
@@ -106,7 +111,7 @@ GRAPH: tuple[NodeDef, ...] = (
     NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, waits_for_odom=True,
             params={"lockstep": True, "lockstep_period_s": 1.0 / CONTROL_RATE_HZ,
                     "clock_period_s": CLOCK_PERIOD_S},
-            args={"engine": "engine", "real_time_factor": "real_time_factor", "gui": "gui",
+            args={"engine": "engine", "terrain": "terrain", "real_time_factor": "real_time_factor", "gui": "gui",
                   "record_path": "video"}),
     # the gait generator subscribes odom too (its closed loop): counted, so the sim cannot start
     # before the recorder has subscribed
@@ -114,6 +119,9 @@ GRAPH: tuple[NodeDef, ...] = (
             params={"rate_hz": CONTROL_RATE_HZ, "horizon_s": HORIZON_S},
             args={p: p for p in ("gait", "frequency_hz", "stride_radius_m", "x_d_m", "turn_radius_m",
                                  "heel_offset_m", "omega_d_rad")}),
+    # the live view: subscribes a topic only while a Foxglove client shows it
+    NodeDef("foxglove_bridge", "soft_quad_analysis", "foxglove_bridge", when="foxglove",
+            args={"port": "foxglove_port", "host": "foxglove_host"}),
 )
 
 
@@ -135,6 +143,8 @@ def parse_value(name: str, text: str):
         return _bool(text)
     if a.type is float:
         return float(text)
+    if a.type is int:
+        return int(text)
     if a.type is list:
         import yaml
         v = yaml.safe_load(text)
