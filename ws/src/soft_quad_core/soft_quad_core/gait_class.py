@@ -44,7 +44,34 @@ Two steps:
    Each label comes with the reasons that decided it.
 
 Every threshold is a field of :class:`Thresholds` and can be changed by the
-caller.
+caller. The defaults, and why each has its value (the distribution of each
+quantity over the Table IV grid is in ``docs/sweep_table_iv/report.md``,
+shown before the thresholds are applied, with the number of trials each
+threshold alone rejects):
+
+* ``min_net_speed_mps`` = 1 cm/s: 10 cm, a third of a body length, in the
+  10 s of a Table IV trial; less is "no net progress".
+* ``max_slip_ratio`` = 1: the heels slide, per limb and cycle, as far as the
+  stance chord they push the body by -- on average they do not grip. The
+  heel point is the tip of the last disc; a limb that rolls on its tip moves
+  that point while it touches, so the measured slip bounds the true sliding
+  from above, and a bound below 1 would count rolling as slipping. Over the
+  grid the ratio has its mode between 0.25 and 0.5 and a long tail (the
+  smallest strides, D = 0.1, and the slowest f slide most).
+* ``max_drag_fraction`` = 0.5: "on the ground for most of the cycle" is more
+  than half of it. Over the grid the drag fraction is bimodal, one mode at
+  0.8-0.9 (three or four feet down nearly all the time), the other spread
+  over 0.1-0.7.
+* ``min_diagonal_fraction`` = 0.3 and ``min_alternations_per_cycle`` = 1.5:
+  a trot stands on one diagonal pair, then the other: twice per cycle, and
+  for a sizeable part of it. Every trial that ran changes diagonal pair
+  at least 1.68 times per cycle, so the alternation bound decides nothing
+  on this grid; the diagonal fraction does.
+* ``max_flight_fraction`` = 0.2: the paper's trot has "a brief moment when
+  all four limbs may simultaneously contact the ground" and no flight
+  phase; most trials never leave the ground, a tail hops for up to 40 % of
+  the time.
+* ``max_tilt_rad`` = 30 deg: half the simulator's fall tilt (60 deg).
 """
 from __future__ import annotations
 
@@ -73,7 +100,7 @@ _DIAG_B = np.array([False, True, False, True])   # FL + BR
 class Thresholds:
     """The bounds of :func:`classify` (SI units; fractions of the measured time)."""
     min_net_speed_mps: float = 0.01          # below: stalled
-    max_slip_ratio: float = 0.5              # heel slip per limb and cycle / ground spread; above: slipping
+    max_slip_ratio: float = 1.0              # heel slip per limb and cycle / ground spread; above: slipping
     max_drag_fraction: float = 0.5           # body down or >= 3 feet down for longer: crawl
     min_diagonal_fraction: float = 0.3       # diagonal-pair-only support at least this long: trot
     min_alternations_per_cycle: float = 1.5  # a trot changes diagonal pair twice per cycle
