@@ -193,6 +193,28 @@ def distribution_figure(df, ran, thresholds, path: Path) -> str:
     return str(path)
 
 
+def sensitivity(df, params, thresholds, dist, factors=(0.5, 1.0, 2.0)) -> dict:
+    """The trot region with the most decisive threshold (the one that alone rejects the most trials)
+    scaled by each of ``factors``: how much the region depends on that choice."""
+    from dataclasses import replace
+
+    cand = [d for d in dist if "threshold_field" in d]
+    if not cand:
+        return {}
+    top = max(cand, key=lambda d: d["rejects"])
+    name = top["threshold_field"]
+    base = float(getattr(thresholds, name))
+    out = {"threshold": name, "rows": []}
+    for k in factors:
+        th = replace(thresholds, **{name: base * k})
+        st = classify_rows(df, th) == "trot"
+        reg = stable_region(df, st, params)
+        out["rows"].append({"value": base * k, "trots": int(st.sum()),
+                            "region": {p: [reg[p]["low"], reg[p]["high"]] for p in params},
+                            "agreement": agreement(reg)})
+    return out
+
+
 def swept_params(df) -> list[str]:
     return [c for c in PARAM_ORDER if c in df and df[c].dropna().nunique() > 1]
 
@@ -416,11 +438,13 @@ def make_report(results, outdir, min_speed_mps: float | None = None, top: int = 
         classes = df["class"].value_counts().to_dict()
         per_value = {p: {float(v): {k: int(n) for k, n in g["class"].value_counts().items()}
                          for v, g in df.groupby(df[p].astype(float).round(10))} for p in params}
-        doc.update(thresholds=th.to_dict(), classes={k: int(v) for k, v in classes.items()}, distributions=dist,
+        sens = sensitivity(df, params, th, dist)
+        doc.update(sensitivity=sens, thresholds=th.to_dict(), classes={k: int(v) for k, v in classes.items()},
+                   distributions=dist,
                    outcome_criterion={"stable": int(outcome_stable.sum()), "stable_region": region_o,
                                       "agreement": agreement(region_o)},
                    classes_per_value=per_value)
-        extra_md.update(dist=dist, dist_png=Path(dist_png).name, region_o=region_o, classes=classes,
+        extra_md.update(sens=sens, dist=dist, dist_png=Path(dist_png).name, region_o=region_o, classes=classes,
                         per_value=per_value, ran=int(ran.sum()))
         speed_col, speed_name = "net_speed_mps", "net speed"
         crit_text = "stable = classified trot (soft_quad_core.gait_class)"
@@ -586,6 +610,21 @@ def _markdown(results, df, stable, params, region, diffs, outcomes, fast_rows, p
         L += _region_table(params, region, agree, "trot")
         L += ["", "### Where the trot region and Table V disagree, and by how much", ""]
         L += _disagreement_lines(region, agree)
+        sens = extra.get("sens") or {}
+        if sens.get("rows"):
+            tv = [p for p in params if p in paper.TABLE_V]
+            L += ["", f"### How the region depends on the most decisive threshold (`{sens['threshold']}`)", "",
+                  "The threshold that alone rejects the most trials, at half, once and twice its value "
+                  "(the others unchanged); region low - high and agreement per parameter:", "",
+                  "| value | trots | " + " | ".join(paper.LABELS.get(p, (p,))[0] for p in tv) + " |",
+                  "|---|---|" + "---|" * len(tv)]
+            for r in sens["rows"]:
+                cells = []
+                for p in tv:
+                    lo, hi = r["region"][p]
+                    a = r["agreement"].get(p)
+                    cells.append("none" if lo is None else f"{lo:g} - {hi:g} ({a:.2f})")
+                L.append(f"| {r['value']:.3g} | {r['trots']} | " + " | ".join(cells) + " |")
         ro = extra["region_o"]
         L += ["", "### The outcome criterion, for comparison", "",
               f"Stable = outcome ok and mean forward speed >= {min_speed:g} m/s: "
