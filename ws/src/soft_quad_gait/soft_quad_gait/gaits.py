@@ -108,7 +108,7 @@ Interpretations of the paper (each one is tested in tests/gait/):
    the body. The other reading -- the two limbs of a pair half a cycle apart,
    the pairs omega_d apart -- is not provided: measured, it walks backwards at
    omega_d = 0 and pi with the trot's strides and makes no headway at
-   omega_d = pi in the crawl posture either (figures in the package README).
+   omega_d = pi in the crawl posture either.
 
 6. Differential stride and body bend (the gait map's turn levers, beyond
    eqs. 21-25). ``differential_stride`` = delta in [-2, 2] shrinks the stride
