@@ -153,7 +153,7 @@ def _cover(params, res, distance_m: float, max_time_s: float, engine: str) -> di
     out.update(time_s=t_hit, covered_m=covered, run_s=run_s)
     if t_hit is None:
         out["why"] = (f"net speed {100 * v:+.2f} cm/s in the first {res.duration_s:g} s: it does not advance"
-                      if not v > 0 else f"covered {covered:.2f} m in {run_s:.0f} s ({out['outcome']})")
+                      if not v > 0 else f"covered at most {covered:.2f} m in {run_s:.0f} s ({out['outcome']})")
     return out
 
 
@@ -288,8 +288,13 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
         t = row["trial"]
         dist = row.get("distance") or {}
         if e is None:
+            r10 = t.get("mean_yaw_rate_radps")
+            veer = ("" if r10 is None else
+                    f"; over the first {t.get('duration_s') or 0:g} s its heading turned at "
+                    f"{math.degrees(r10):+.1f} deg/s and it drifted {_cm(t.get('lateral_drift_m'), '+.0f')} cm "
+                    "sideways")
             why.append(f"- {label} (f = {f} Hz{'' if w is None else ', omega_d = ' + OMEGA_LABEL[w]}): "
-                       f"{dist.get('why', 'not run to 3 m')}")
+                       f"{dist.get('why', 'not run to 3 m')} along its initial heading{veer}")
         L.append(f"| {label} | {f} | {d} | {'—' if w is None else OMEGA_LABEL[w]} | "
                  f"{_cm(t.get('net_speed_mps'), '.2f')} | {_cm(t.get('peak_speed_mps'))} | "
                  f"{_fmt(dist.get('time_s'), '.0f')} | {_fmt((row.get('energy') or {}).get('mean_power_w'))} | "
@@ -340,8 +345,8 @@ def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
         P6 = TABLE_VI["pybullet_cm_s"]
         L.append(
             f"- **Speed (Table VI).** Peak speed, the paper's measure: ours {100 * pk:.1f} cm/s over a 1/30 s "
-            f"window ({100 * pk / P6:.0f} % of the paper's PyBullet {P6:.1f} cm/s, "
-            f"{100 * pk / TABLE_VI['prototype_cm_s']:.0f} % of the prototype's 39.8 cm/s)"
+            f"window ({1e4 * pk / P6:.0f} % of the paper's PyBullet {P6:.1f} cm/s, "
+            f"{1e4 * pk / TABLE_VI['prototype_cm_s']:.0f} % of the prototype's 39.8 cm/s)"
             + ("" if pk60 is None else f", {100 * pk60:.1f} cm/s over 1/60 s") + ". "
             "A peak over a short window contains the body's surge and sway within each step, so it depends on "
             "the window (the shorter, the higher) and says little about getting somewhere. The net speed along "
@@ -351,8 +356,11 @@ def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
             "not tune the model to any of these numbers (`ws/src/soft_quad_sim/README.md`).")
     turns = [(k[1], r["trial"]) for k, r in by.items() if k[0] == "turn"]
     if turns:
-        ratios, radii = [], []
+        ratios, radii, pm = [], [], []
         for (side, lam_cm), t in turns:
+            a, m = t.get("peak_angular_speed_per_turn_radius"), t.get("mean_angular_speed_per_turn_radius")
+            if a is not None and m and t.get("turn_radius_achieved_m") is not None:
+                pm.append(a / m)
             pp = TABLE_VII.get((side, lam_cm), (None,))[0]
             v = t.get("peak_angular_speed_per_turn_radius")
             if v is not None and pp:
@@ -363,8 +371,9 @@ def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
             "- **Turning (Table VII).** Peak angular speed per turn radius, the paper's measure: ours is "
             + (f"{100 * min(ratios):.0f}-{100 * max(ratios):.0f} % of the paper's PyBullet figures. " if ratios
                else "not measured. ")
-            + "The peak |yaw rate| over 1/30 s is dominated by the body's yaw oscillation within each step; the "
-            "mean yaw rate per turn radius (beside it) is what the turn achieves, and the achieved radii "
+            + "The peak |yaw rate| over 1/30 s is the body's yaw oscillation within each step"
+            + (f" ({min(pm):.0f}-{max(pm):.0f} times the mean yaw rate in the runs that turned by more than 10 deg)" if pm else "")
+            + "; the mean yaw rate per turn radius (beside it) is what the turn achieves, and the achieved radii "
             f"({', '.join(radii)} cm for the commanded {', '.join(str(k[1]) for k, _ in turns)} cm) show how "
             "far the paper's eqs. (24)-(25) turns are from the radius asked for in this model.")
     got = [e for e in list(trot_e.values()) + list(crawl_e.values()) if e is not None]
