@@ -372,7 +372,8 @@ def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
             + (f"{100 * min(ratios):.0f}-{100 * max(ratios):.0f} % of the paper's PyBullet figures. " if ratios
                else "not measured. ")
             + "The peak |yaw rate| over 1/30 s is the body's yaw oscillation within each step"
-            + (f" ({min(pm):.0f}-{max(pm):.0f} times the mean yaw rate in the runs that turned by more than 10 deg)" if pm else "")
+            + (f" ({min(pm):.0f}-{max(pm):.0f} times the mean yaw rate in the runs that turned by more "
+               "than 10 deg)" if pm else "")
             + "; the mean yaw rate per turn radius (beside it) is what the turn achieves, and the achieved radii "
             f"({', '.join(radii)} cm for the commanded {', '.join(str(k[1]) for k, _ in turns)} cm) show how "
             "far the paper's eqs. (24)-(25) turns are from the radius asked for in this model.")
