@@ -79,6 +79,10 @@ def test_launch_file_is_generated_from_the_shared_definition(launch_file):
     by = {n.kw["name"]: n.kw["parameters"][-1] for n in nodes}
     # recorder, energy_monitor and gait_generator (its closed loop) subscribe odom
     assert by["sim"]["wait_for_subscribers"] == 3 and by["sim"]["lockstep"] is True
+    # sim, pneumatics and recorder subscribe limb_curves: the generator holds its first samples for
+    # them; energy_monitor and recorder subscribe the supply samples: the pneumatics holds them
+    assert by["gait_generator"]["wait_for_subscribers"] == 3 and by["pneumatics"]["wait_for_subscribers"] == 2
+    assert "end_time_s" not in by["sim"]       # the launch file runs on unless end_time_s is given
     assert by["gait_generator"]["horizon_s"] > 0 and by["sim"]["clock_period_s"] > 0
     # arguments reach the parameters, typed; an unset argument leaves the parameter file's value
     decl, nodes = _run_launch(launch_file, gait="crawl", omega_d_rad="1.0", record="false", gui="true",
@@ -88,6 +92,7 @@ def test_launch_file_is_generated_from_the_shared_definition(launch_file):
     assert by["gait_generator"]["gait"] == "crawl" and by["gait_generator"]["omega_d_rad"] == 1.0
     assert "frequency_hz" not in by["gait_generator"]
     assert by["sim"]["gui"] is True and by["sim"]["wait_for_subscribers"] == 2     # no recorder
+    assert by["gait_generator"]["wait_for_subscribers"] == 2 and by["pneumatics"]["wait_for_subscribers"] == 1
 
 
 def test_launch_file_names_no_node_or_parameter_itself():
@@ -109,7 +114,8 @@ def test_main_job_uses_the_shared_definition(tmp_path):
     by = {s.name: s.params for s in specs}
     assert by["sim"]["real_time_factor"] == 0.0 and by["sim"]["record_path"] == ""
     assert by["sim"]["wait_for_subscribers"] == 3 and by["recorder"]["output"] == str(tmp_path / "bag")
-    assert by["gait_generator"]["gait"] == "crawl"
+    assert by["sim"]["end_time_s"] == args.duration_s      # the sim holds at the run's end
+    assert by["gait_generator"]["gait"] == "crawl" and by["gait_generator"]["wait_for_subscribers"] == 3
 
 
 def _node_parameters(d) -> set:
@@ -129,14 +135,18 @@ def test_shared_definition_names_real_executables_configs_and_parameters():
         cfg = sim_graph.config_file(d.package, d.name, _share)
         assert cfg.is_file() and d.name in yaml.safe_load(cfg.read_text()), cfg
         known = _node_parameters(d)
-        set_here = set(d.params) | set(d.args) | ({"wait_for_subscribers"} if d.waits_for_odom else set())
+        set_here = set(d.params) | set(d.args) | ({"wait_for_subscribers"} if d.waits_for else set())
         assert not set_here - known, f"{d.name}: {set_here - known} are not parameters of the node"
         assert set(d.args.values()) <= set(sim_graph.ARGS), d.name
         used_args |= set(d.args.values()) | ({d.when} if d.when else set())
         if d.when:
             assert sim_graph.ARGS[d.when].type is bool
     assert used_args == set(sim_graph.ARGS), "every graph argument sets something"
-    assert sum(d.waits_for_odom for d in sim_graph.GRAPH) == 1
+    # each held start waits for a topic that started nodes subscribe, and each topic has one holder
+    waits = [d.waits_for for d in sim_graph.GRAPH if d.waits_for]
+    assert sorted(waits) == ["limb_curves", "odom", "supply/flow"]
+    for t in waits:
+        assert any(t in d.subscribes for d in sim_graph.GRAPH), t
     assert (INSTALL / "soft_quad_bringup" / "share" / "soft_quad_bringup" / "launch" / LAUNCH.name).exists()
 
 

@@ -4,7 +4,9 @@ Starts the graph of :mod:`.sim_graph` (the launch file's graph too): ``sim``
 (headless PyBullet, publishing ``/clock``), ``gait_generator``, ``pneumatics``
 (sim backend), ``energy_monitor`` and ``recorder``, as separate processes on
 sim time, each with its package's parameter file; runs for ``--duration-s``
-of sim time; stops everything cleanly (SIGINT in reverse start order, so the
+of sim time (the sim holds there, and the run ends once the energy monitor
+has integrated the supply samples up to that time, so the bag and the energy
+end at the same sim time in every run); stops everything cleanly (SIGINT in reverse start order, so the
 recorder closes the bag last); then summarises the bag beside the paper's numbers and writes
 ``runs/<timestamp>/``:
 
@@ -49,6 +51,8 @@ TABLE_VII = {
 }
 
 PROFILES = ("trot", "turn-left", "turn-right", "crawl")
+#: after the sim reached its end, wait at most this long [wall s] for the energy monitor to catch up
+DRAIN_TIMEOUT_S = 10.0
 
 #: which options each profile uses; any other gait option is refused for it
 PROFILE_OPTIONS = {
@@ -134,7 +138,7 @@ def graph_values(args, out_dir: Path) -> dict:
     meta = ([f"profile={args.profile}", f"duration_s={args.duration_s:g}", f"engine={args.engine}"]
             + [f"{k}={v}" for k, v in effective.items()])
     return {**gait, "engine": args.engine, "real_time_factor": 0.0 if args.fast else 1.0,
-            "gui": bool(args.gui),
+            "end_time_s": float(args.duration_s), "gui": bool(args.gui),
             "video": str(out_dir / "gait.gif") if args.video else "", "record": True,
             "bag": str(out_dir / "bag"), "metadata": meta}
 
@@ -154,7 +158,7 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
 
 
 class SimClockWatcher:
-    """Follows ``/clock`` from the runner's own process (rclpy, best effort)."""
+    """Follows ``/clock`` (rclpy, best effort) and the stamps of ``energy`` from the runner's own process."""
 
     def __init__(self):
         import rclpy
@@ -163,6 +167,7 @@ class SimClockWatcher:
         from rosgraph_msgs.msg import Clock
 
         from soft_quad_core.rosnode import make_executor
+        from soft_quad_msgs.msg import EnergyState
 
         self.ctx = Context()
         rclpy.init(context=self.ctx)
@@ -173,6 +178,8 @@ class SimClockWatcher:
         # what rclpy's own TimeSource uses for /clock: best effort, depth 1
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.node.create_subscription(Clock, "/clock", self._on_clock, qos)
+        self.energy_stamp_s: float | None = None     # newest EnergyState stamp (sample time) [s]
+        self.node.create_subscription(EnergyState, "energy", self._on_energy, 100)
         self.ex = make_executor(self.ctx)
         self.ex.add_node(self.node)
         self._stop = False
@@ -184,6 +191,11 @@ class SimClockWatcher:
         if self.first_wall is None:
             self.first_wall = time.monotonic()
             self.first_sim_s = self.sim_time_s
+
+    def _on_energy(self, msg) -> None:
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if self.energy_stamp_s is None or t > self.energy_stamp_s:
+            self.energy_stamp_s = t
 
     def _spin(self) -> None:
         while not self._stop and self.ctx.ok():
@@ -486,14 +498,28 @@ def main(argv=None) -> int:
     status = "error"
     timing = RunTiming()
 
+    # the sim holds at --duration-s (end_time_s); the run is over when the energy monitor has
+    # integrated the supply samples up to its last period boundary within the duration, so that
+    # the bag and the energy end at the same sim time in every run, however fast it ran
+    energy_end_s = math.floor(args.duration_s * sim_graph.ENERGY_RATE_HZ + 1e-6) / sim_graph.ENERGY_RATE_HZ
+
     def done() -> bool:
         if watcher.first_wall is not None and timing.start is None:
             timing.start = (watcher.first_wall, watcher.first_sim_s)
             timing.cpu_start = runner.cpu_times()
         t = watcher.sim_time_s
-        if t is not None and t >= args.duration_s:
+        if timing.end is None and t is not None and t >= args.duration_s:
             timing.end = (time.monotonic(), t)
             timing.cpu_end = runner.cpu_times()
+        if timing.end is None:
+            return False
+        e = watcher.energy_stamp_s
+        if e is not None and e >= energy_end_s - 1e-6:
+            return True
+        if time.monotonic() - timing.end[0] > DRAIN_TIMEOUT_S:
+            print(f"[main_job] warning: no energy message at {energy_end_s:g} s of sim time "
+                  f"{DRAIN_TIMEOUT_S:g} s after the sim reached its end (last: {e}); stopping anyway",
+                  file=sys.stderr)
             return True
         return False
 

@@ -32,6 +32,9 @@ HORIZON_S = 0.1
 #: time pays for each /clock message, the generator needs no more than its horizon and the
 #: pneumatics node keeps its 100 Hz supply samples on their own grid (sim README, "Lockstep")
 CLOCK_PERIOD_S = 0.02
+#: energy_monitor publishes EnergyState every 1 / this of sample time [Hz]; the main job waits for the
+#: message at the last such boundary of its duration before it stops the graph
+ENERGY_RATE_HZ = 10.0
 #: environment of every node: synchronous publication in Fast DDS (the data is sent in the
 #: publishing thread, no hand-off to a background thread): measured on the 2-core machine, the
 #: graph's CPU per simulated second fell from about 0.5 to 0.34 s; an explicit setting wins
@@ -61,6 +64,8 @@ ARGS: dict[str, Arg] = {
     "omega_d_rad": Arg(float, None, "crawl phase shift omega_d [rad], in [0, pi]"),
     "engine": Arg(str, None, "sim physics engine: pybullet (the paper's) | mujoco (default: its parameter file's)"),
     "real_time_factor": Arg(float, 1.0, "sim s per wall s; 0 = as fast as possible"),
+    "end_time_s": Arg(float, None, "sim: hold the simulation at this sim time [s] (the main job's duration; "
+                      "'' = run on)"),
     "gui": Arg(bool, False, "the sim engine's GUI window (needs a display)"),
     "video": Arg(str, "", "write the sim's headless video here (.gif; .mp4 with imageio-ffmpeg); '' = none"),
     "record": Arg(bool, True, "record a bag of every topic"),
@@ -76,10 +81,15 @@ class NodeDef:
     ``params``: fixed parameter values. ``args``: parameter name -> graph
     argument name, set when the argument is set. ``sim_time``: runs on
     ``/clock``. ``when``: a bool graph argument that must be true for the
-    node to start. ``odom_subscriber`` / ``waits_for_odom``: the node with
-    ``waits_for_odom`` (the sim) gets ``wait_for_subscribers`` = the number
-    of started nodes with ``odom_subscriber``, and holds t = 0 until they all
-    subscribe ``odom``, so the bag and the energy integral hold the whole run.
+    node to start. ``subscribes``: the topics of the graph's held starts that
+    the node subscribes. ``waits_for``: the node holds its start until this
+    topic has as many matched subscribers as there are started nodes that
+    subscribe it (its ``wait_for_subscribers`` parameter): the sim holds t = 0
+    for ``odom``'s, the gait generator its first ``limb_curves`` for theirs,
+    the pneumatics its first supply samples for theirs. No subscriber then
+    misses the start of the run (a graph several times faster than real time
+    would lose its first seconds to discovery), so the bag and the energy
+    integral hold the whole run.
     """
 
     name: str
@@ -90,27 +100,29 @@ class NodeDef:
     remaps: dict = field(default_factory=dict)
     sim_time: bool = True
     when: str | None = None
-    odom_subscriber: bool = False
-    waits_for_odom: bool = False
+    subscribes: tuple[str, ...] = ()
+    waits_for: str | None = None
 
 
 #: The nodes in start order; the runner stops them in reverse, so the recorder
 #: closes the bag last and holds the energy monitor's final state.
 GRAPH: tuple[NodeDef, ...] = (
     NodeDef("recorder", "soft_quad_analysis", "recorder", args={"output": "bag", "metadata": "metadata"},
-            when="record", odom_subscriber=True),
-    NodeDef("energy_monitor", "soft_quad_pneumatics", "energy_monitor", odom_subscriber=True),
-    NodeDef("pneumatics", "soft_quad_pneumatics", "pneumatics", params={"backend": "sim"}),
+            when="record", subscribes=("odom", "limb_curves", "supply/flow")),
+    NodeDef("energy_monitor", "soft_quad_pneumatics", "energy_monitor", subscribes=("odom", "supply/flow"),
+            params={"publish_rate_hz": ENERGY_RATE_HZ}),
+    NodeDef("pneumatics", "soft_quad_pneumatics", "pneumatics", params={"backend": "sim"},
+            subscribes=("limb_curves",), waits_for="supply/flow"),
     # lockstep: the sim applies limb_curves at their stamps and waits for the gait
     # generator, so the motion does not depend on the machine's load
-    NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, waits_for_odom=True,
+    NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, subscribes=("limb_curves",), waits_for="odom",
             params={"lockstep": True, "lockstep_period_s": 1.0 / CONTROL_RATE_HZ,
                     "clock_period_s": CLOCK_PERIOD_S},
             args={"engine": "engine", "real_time_factor": "real_time_factor", "gui": "gui",
-                  "record_path": "video"}),
+                  "record_path": "video", "end_time_s": "end_time_s"}),
     # the gait generator subscribes odom too (its closed loop): counted, so the sim cannot start
     # before the recorder has subscribed
-    NodeDef("gait_generator", "soft_quad_gait", "gait_generator", odom_subscriber=True,
+    NodeDef("gait_generator", "soft_quad_gait", "gait_generator", subscribes=("odom",), waits_for="limb_curves",
             params={"rate_hz": CONTROL_RATE_HZ, "horizon_s": HORIZON_S},
             args={p: p for p in ("gait", "frequency_hz", "stride_radius_m", "x_d_m", "turn_radius_m",
                                  "heel_offset_m", "omega_d_rad")}),
@@ -193,15 +205,14 @@ def nodes(values: dict | None = None, share: Callable[[str], Path] = _share) -> 
     """
     v = resolve(values)
     started = [d for d in GRAPH if d.when is None or v[d.when]]
-    n_odom = sum(1 for d in started if d.odom_subscriber)
     specs = []
     for d in started:
         params: dict = {}
         if d.sim_time:
             params["use_sim_time"] = True
         params.update(d.params)
-        if d.waits_for_odom:
-            params["wait_for_subscribers"] = n_odom
+        if d.waits_for:
+            params["wait_for_subscribers"] = sum(1 for o in started if d.waits_for in o.subscribes)
         for pname, aname in d.args.items():
             if v[aname] is not None:
                 params[pname] = v[aname]

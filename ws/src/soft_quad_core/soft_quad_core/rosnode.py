@@ -21,7 +21,11 @@ of range, at start-up (``--ros-args -p``, YAML) and at run time
 * **Cleanup with a valid context.** After spinning, the node's optional
   ``on_shutdown()`` runs while the context is still valid (the pneumatics
   node writes and publishes 0 V there and waits for the acknowledgement),
-  then ``destroy_node()``, then the context is shut down. Signals that
+  then the node waits (at most ``ACK_TIMEOUT_S`` of wall time) until every
+  reliable subscriber has acknowledged what its publishers sent (a recorder
+  that fell behind a fast graph still gets the last messages: once a
+  publisher's process is gone its unacknowledged samples cannot be sent
+  again), then ``destroy_node()``, then the context is shut down. Signals that
   arrive during cleanup are ignored: cleanup must be bounded, and it puts
   hardware into a safe state that a second Ctrl-C must not cut short.
 * **Exit codes.** 0 after a signal, an external shutdown or
@@ -247,6 +251,33 @@ def drain_subscriptions(node, subscriptions=None, limit: int = 1_000_000) -> int
     return n
 
 
+#: a stopping node waits at most this long [wall s] for its reliable subscribers' acknowledgements:
+#: longer than Fast DDS's default heartbeat period (3 s), after which a lost sample is sent again
+ACK_TIMEOUT_S = 4.0
+
+
+def wait_for_acknowledgements(node, timeout_s: float = ACK_TIMEOUT_S) -> bool:
+    """Wait until every reliable subscriber of ``node``'s publishers has acknowledged all they sent.
+
+    Wall time (a bound on the shutdown, also when ``/clock`` has stopped); True when all did.
+    """
+    import time
+
+    from rclpy.duration import Duration
+
+    end = time.monotonic() + timeout_s
+    for pub in list(node.publishers):
+        left = end - time.monotonic()
+        if left <= 0:
+            return False
+        try:
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return False
+        except Exception:  # noqa: BLE001 - a middleware without acknowledgements: nothing to wait for
+            pass
+    return True
+
+
 def spin_until_shutdown(node, spin_period_s: float = 0.1) -> None:
     """Execute ``node``'s callbacks until a stop is requested or the context goes down."""
     executor = make_executor(node.context)
@@ -304,6 +335,7 @@ def run_node(factory: Callable[[], object], name: str, args=None, *, spin_period
                     hook = getattr(node, "on_shutdown", None)
                     if hook is not None:
                         hook()
+                    wait_for_acknowledgements(node)
                 finally:
                     node.destroy_node()
         finally:

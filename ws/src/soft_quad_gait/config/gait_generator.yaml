@@ -44,3 +44,6 @@ gait_generator:
     closed_loop_max_yaw_correction_rad_s: 0.15   # [0, 2] [rad/s]
     closed_loop_settle_s: 0.5         # [0, 10] wait after a gait change (blend end) before measuring [s]
     odom_timeout_s: 1.0               # [0.05, 60] older odometry counts as lost: feedforward only [s]
+    # --- start ---
+    wait_for_subscribers: 0           # publish no limb_curves until it has this many subscribers (scripts/run.sh: 3)
+    wait_timeout_s: 30.0              # ... and publish anyway after this long [wall s]

@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import JumpThreshold
+from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -113,6 +113,12 @@ class GaitGeneratorNode(Node):
                 "visual odometry...)", read_only=True)
         declare(self, "closed_loop", True, "correct the gait map once per gait cycle from odometry, when odometry "
                 "arrives on odom_topic (false = feedforward only)")
+        declare(self, "wait_for_subscribers", 0,
+                "publish no limb_curves until the topic has this many matched subscribers (the sim, the "
+                "pneumatics, a recorder), so none misses the start of the run; 0 = at once", 0, 100,
+                read_only=True)
+        declare(self, "wait_timeout_s", 30.0, "publish anyway (with a warning) after waiting this long for "
+                "subscribers [wall s]", 0.0, 3600.0, read_only=True)
         declare(self, "trace_path", "", "write a CSV of every sample published with the clock reading it "
                 "answered and their CLOCK_MONOTONIC times here at exit ('' = off; benchmarks/graph_speed.py)",
                 read_only=True)
@@ -160,6 +166,15 @@ class GaitGeneratorNode(Node):
                                                                 min_backward=None, on_clock_change=True),
                                                   post_callback=self._on_clock_jump)
         self._make_timer()
+        # held start: polled on the steady clock (wall), because sim time does not advance before the
+        # first samples go out (a sim in lockstep waits for them)
+        self._wait_for = int(self.get_parameter("wait_for_subscribers").value)
+        self._wait_until = time.monotonic() + float(self.get_parameter("wait_timeout_s").value)
+        self._wait_timer = None
+        if self._wait_for > 0:
+            self.get_logger().info(f"holding limb_curves until it has {self._wait_for} subscriber(s)")
+            self._wait_timer = self.create_timer(0.01, self._poll_subscribers,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
         self.get_logger().info(
@@ -272,6 +287,27 @@ class GaitGeneratorNode(Node):
             self._gen.events.clear()
 
     # -- callbacks ----------------------------------------------------------------
+    def _holding(self) -> bool:
+        """True while the start is held for limb_curves subscribers (parameter wait_for_subscribers)."""
+        if self._wait_for <= 0:
+            return False
+        have = self._pub.get_subscription_count()
+        if have < self._wait_for and time.monotonic() < self._wait_until:
+            return True
+        if have < self._wait_for:
+            self.get_logger().warn(f"publishing with {have} of {self._wait_for} limb_curves subscribers "
+                                   f"(wait_timeout_s passed)")
+        else:
+            self.get_logger().info(f"{have} limb_curves subscriber(s): publishing")
+        self._wait_for = 0
+        return False
+
+    def _poll_subscribers(self):
+        if not self._holding():
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
+            self._tick()            # the samples due now (the clock may not move until they are out)
+
     def _tick(self):
         """Publish every sample of the fixed grid t_n = t_0 + n / rate_hz that is due.
 
@@ -288,6 +324,8 @@ class GaitGeneratorNode(Node):
         rate and every sample its own time. After a longer stall, or when the
         clock jumps backwards, the grid restarts at the current time (logged).
         """
+        if self._wait_for > 0:
+            return                  # held start: _poll_subscribers publishes once they are matched
         t_rx = self._clock_rx_ns
         now_ns = self.get_clock().now().nanoseconds
         period_ns = int(round(1e9 / float(self.get_parameter("rate_hz").value)))

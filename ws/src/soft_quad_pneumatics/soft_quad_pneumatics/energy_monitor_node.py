@@ -8,9 +8,22 @@ else with the latest one before it (zero-order hold; a pressure older than
 gap_threshold_s is not used), whatever order the two topics' messages arrive
 in (energy.SupplyPairer), and fed at the flow message's stamp to
 energy.EnergyIntegrator (trapezoid; gaps, out-of-order and invalid samples
-counted). A zero stamp means "unset" and is replaced by the
-node clock. Publishes EnergyState on ``energy`` at publish_rate_hz; service
-``~/reset`` (std_srvs/Trigger) zeroes everything; prints a summary at exit.
+counted). A flow waits for its pressure as long as the subscription queue
+can hold the pressure behind it (``QUEUE_DEPTH`` samples): a monitor that
+falls behind a fast graph may be handed a burst of one topic before the
+other, and still pairs every sample. A zero stamp means "unset" and is
+replaced by the node clock.
+
+Publishes EnergyState on ``energy`` every 1 / publish_rate_hz of *sample*
+time: when a sample at or past the next multiple of that period has been
+integrated, stamped with that sample's stamp. Each message therefore holds
+the energy up to its stamp, whatever the delivery order or the machine's
+load (the main job waits for the message at its end time before it stops
+the graph). Until the first sample arrives a node-clock timer publishes at
+the same rate (an idle monitor is visible); ``~/reset`` (std_srvs/Trigger)
+zeroes everything and publishes at once. At exit the samples still queued
+are integrated and a summary is printed (no message: the bag's last
+EnergyState is the one at the last period boundary, the same in every run).
 """
 from __future__ import annotations
 
@@ -34,6 +47,9 @@ def _stamp_s(stamp) -> float:
 
 
 class EnergyMonitorNode(Node):
+    #: subscription depth of every input; a flow waits this many samples for its pressure
+    QUEUE_DEPTH = 1000
+
     def __init__(self):
         super().__init__("energy_monitor")
         self.mass_kg = declare(self, "mass_kg", ROBOT_MASS_KG, "Robot mass m for E/(m g d) [kg] "
@@ -51,15 +67,19 @@ class EnergyMonitorNode(Node):
         self.integ = EnergyIntegrator(self.convention, gap)
         self.distance_m = 0.0
         self._last_xy = None
-        self.pairs = SupplyPairer(gap)
+        self.pairs = SupplyPairer(gap, max_pending=self.QUEUE_DEPTH)
         self.bad_odom = 0
+        self.rate_hz = rate
+        self._published_k: int | None = None   # sample-time period index of the last message
+        self._t_last: float | None = None      # stamp of the last sample integrated [s]
         # depth: the samples may come in bursts (a sim running faster than real time)
-        self.create_subscription(FluidPressure, "supply/pressure", self._on_pressure, 1000)
-        self.create_subscription(SupplyFlow, "supply/flow", self._on_flow, 1000)
-        self.create_subscription(Odometry, "odom", self._on_odom, 1000)
-        self.pub = self.create_publisher(EnergyState, "energy", 10)
+        d = self.QUEUE_DEPTH
+        self.create_subscription(FluidPressure, "supply/pressure", self._on_pressure, d)
+        self.create_subscription(SupplyFlow, "supply/flow", self._on_flow, d)
+        self.create_subscription(Odometry, "odom", self._on_odom, d)
+        self.pub = self.create_publisher(EnergyState, "energy", 100)
         self.srv = self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_timer(1.0 / rate, self._publish)
+        self._idle_timer = self.create_timer(1.0 / rate, self._on_idle_timer)
 
     def _t(self, stamp) -> float:
         t = _stamp_s(stamp)
@@ -78,6 +98,18 @@ class EnergyMonitorNode(Node):
     def _integrate(self, pairs) -> None:
         for t, p, q in pairs:
             self.integ.add(t, p, q)
+            if self._t_last is None or t > self._t_last:
+                self._t_last = t
+            k = math.floor(t * self.rate_hz + 1e-6)    # the sample-time period t falls in
+            if self._published_k is None or k > self._published_k:
+                self._published_k = k
+                self._publish(t)
+        if self._idle_timer is not None and self._t_last is not None:
+            self.destroy_timer(self._idle_timer)       # the samples drive publishing from now on
+            self._idle_timer = None
+
+    def _on_idle_timer(self):
+        self._publish(None)
 
     @property
     def stale_pressure(self) -> int:
@@ -97,6 +129,8 @@ class EnergyMonitorNode(Node):
         self.distance_m = 0.0
         self._last_xy = None
         self.pairs.reset()
+        self._published_k = None
+        self._publish(self._t_last)
         response.success = True
         response.message = "energy, distance and counters reset"
         return response
@@ -107,9 +141,14 @@ class EnergyMonitorNode(Node):
             return 0.0
         return cost_of_transport(self.integ.energy_j, self.mass_kg, self.distance_m)
 
-    def _publish(self):
+    def _publish(self, t_s: float | None):
+        """EnergyState stamped ``t_s`` (the sample time it holds the energy up to; None = the node clock)."""
         m = EnergyState()
-        m.header.stamp = self.get_clock().now().to_msg()
+        if t_s is None:
+            m.header.stamp = self.get_clock().now().to_msg()
+        else:
+            ns = int(round(t_s * 1e9))
+            m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         m.header.frame_id = "base_link"
         m.convention = self.convention
         m.energy = float(self.integ.energy_j)
@@ -123,7 +162,7 @@ class EnergyMonitorNode(Node):
         self.pub.publish(m)
 
     def on_shutdown(self):
-        drain_subscriptions(self)       # samples still queued at the stop count too
+        drain_subscriptions(self)       # samples still queued at the stop count too (in the summary)
         print(self.summary(), flush=True)
 
     def summary(self) -> str:

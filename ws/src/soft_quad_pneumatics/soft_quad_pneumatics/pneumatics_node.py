@@ -103,6 +103,13 @@ class PneumaticsNode(Node):
         kb = declare(self, "bending_stiffness_nm_per_rad", _D.bending_stiffness_nm_per_rad,
                      "K_b of eq. (9) [N*m/rad].", 1e-3, 100.0)
         radius = declare(self, "radius_m", _D.radius_m, "PMA radius r [m].", 1e-3, 0.2)
+        self._wait_for = declare(self, "wait_for_subscribers", 0,
+                                 "sim backend: publish nothing until supply/flow has this many matched "
+                                 "subscribers and every subscriber the graph knows of is matched (the energy "
+                                 "monitor, a recorder); commands received meanwhile are applied at their "
+                                 "stamps afterwards; 0 = at once", 0, 100, read_only=True)
+        wait_timeout = declare(self, "wait_timeout_s", 30.0, "go on anyway (with a warning) after waiting this "
+                               "long for subscribers [wall s]", 0.0, 3600.0, read_only=True)
         self.cal = PneumaticCalibration(area, base, ceiling, self.hard_max, kb, radius)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -161,6 +168,7 @@ class PneumaticsNode(Node):
         self._flow_acc = [0.0, 0.0]         # ANR volume [m^3] and time [s] since the last supply sample
         self._supply_p = math.nan
         self._last_lead_warn = 0.0
+        self._wait_until = time.monotonic() + wait_timeout    # wall time: a bound on the held start
 
         self.last_cmd_ns = None            # node-clock time [ns] of the last valid command
         self.vented = True
@@ -345,6 +353,24 @@ class PneumaticsNode(Node):
         sf.flow = float(q) if math.isfinite(q) else math.nan
         self.pub_sq.publish(sf)
 
+    def _holding(self) -> bool:
+        """True while the start is held for subscribers (parameter wait_for_subscribers)."""
+        if self._wait_for <= 0:
+            return False
+        pubs = (self.pub_p, self.pub_v, self.pub_sp, self.pub_sq)
+        have = self.pub_sq.get_subscription_count()
+        matched = all(p.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(p.topic_name))
+                      for p in pubs)
+        if (have < self._wait_for or not matched) and time.monotonic() < self._wait_until:
+            return True
+        if have < self._wait_for:
+            self.get_logger().warn(f"publishing with {have} of {self._wait_for} supply/flow subscribers "
+                                   f"(wait_timeout_s passed)")
+        else:
+            self.get_logger().info(f"{have} supply/flow subscriber(s): publishing")
+        self._wait_for = 0
+        return False
+
     def _run_simulated(self, now_ns: int) -> None:
         """The sim backend up to node-clock time ``now_ns``, in time order.
 
@@ -361,6 +387,8 @@ class PneumaticsNode(Node):
         still gives 100 supply samples per second).
         """
         period_ns = self._period_ns
+        if self._holding():
+            return                                   # the commands wait in the queue, in stamp order
         if not self._draining:
             # commands delivered and not yet handed over (a clock that overtook them): take them first
             self._draining = True

@@ -15,5 +15,6 @@ sim:
     lockstep_period_s: 0.01  # the controller's sample period: 1 / gait_generator rate_hz
     lockstep_timeout_s: 1.0  # step on with the last command after waiting this long (wall) [s]
     clock_period_s: 0.01     # publish /clock every this much sim time (and while waiting); 0 = every step [s]
+    end_time_s: 0.0          # hold the simulation at this sim time (scripts/run.sh: --duration-s); 0 = run on [s]
     record_path: ""
     record_fps: 15.0

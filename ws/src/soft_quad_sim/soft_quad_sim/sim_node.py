@@ -33,7 +33,10 @@ commands cover (``lockstep_period_s``), waiting for the controller instead;
 the wait ends the moment the covering command arrives (an event, not a
 poll); after ``lockstep_timeout_s`` of wall time without a covering command
 it steps on with the last one (see :mod:`.lockstep`). This makes a live
-run's motion independent of the machine's load.
+run's motion independent of the machine's load. ``end_time_s`` (0 = off;
+the main job sets its duration) holds the simulation at that sim time, so
+that a run's bag, supply samples and energy end at the same time however
+fast it ran.
 
 At exit the node logs ``lockstep profile: {...}`` (JSON: wall time per
 physics step, per publish, per command received, the waits for the
@@ -115,6 +118,10 @@ class SimNode(Node):
                 "publish /clock when sim time crosses a multiple of this, and while waiting for a command "
                 "(use the fastest sim-time timer's period of the graph); 0 = after every physics step [s]",
                 0.0, 1.0, read_only=True)
+        declare(self, "end_time_s", 0.0,
+                "hold the simulation at this sim time (the main job's --duration-s): no step past it, "
+                "/clock stays there, so the bag, the supply samples and the energy end at the same "
+                "sim time however fast the run was; 0 = run on [s]", 0.0, 1e9, read_only=True)
         declare(self, "trace_path", "", "write a CSV of every /clock, command and wait with its CLOCK_MONOTONIC "
                 "time here at exit ('' = off; benchmarks/graph_speed.py)", read_only=True)
         declare(self, "record_path", "", "write a video/GIF of the run here ('' = off)", read_only=True)
@@ -142,6 +149,8 @@ class SimNode(Node):
         self.profile = SimProfile()
         self.every = int(gp("state_every_n_steps").value)
         self.clock_period_s = float(gp("clock_period_s").value)
+        self.end_time_s = float(gp("end_time_s").value)
+        self._ended = False
         self.add_on_set_parameters_callback(self._on_params)
 
         self.clock_offset = 0.0      # sim time before the last reset
@@ -291,6 +300,8 @@ class SimNode(Node):
     SLICE_S = 0.01
     #: while waiting for a command, /clock is sent again this often [wall s] (the controller may have missed it)
     RESEND_S = 0.02
+    #: held at end_time_s, /clock is sent again this often [wall s]
+    HELD_RESEND_S = 0.1
     #: period of the loop's timer when unpaced [wall s]: shorter than a slice, so the timer is due again
     #: when a slice ends and the loop goes on right after the callbacks that queued up meanwhile
     UNPACED_PERIOD_S = 0.005
@@ -321,6 +332,10 @@ class SimNode(Node):
         if self._busy:
             return
         now = time.monotonic()
+        if self._ended:
+            if now - self._last_clock_wall > self.HELD_RESEND_S:
+                self._publish_clock()    # /clock is best effort: a node that missed the last one gets it
+            return
         if self._waiting(now):
             return
         n = self.pacer.steps_due(now, self.sim_time)
@@ -328,6 +343,8 @@ class SimNode(Node):
         self._busy = True
         try:
             while n > 0:
+                if self._at_end():
+                    return
                 if not self._may_step(now):
                     # commands that were delivered while this slice ran are still queued: take them
                     # before deciding to wait (no round trip through the executor)
@@ -351,6 +368,16 @@ class SimNode(Node):
                     return
         finally:
             self._busy = False
+
+    def _at_end(self) -> bool:
+        """Has the sim reached ``end_time_s``? Then it holds there, /clock published at that time."""
+        if self.end_time_s <= 0 or self.sim_time < self.end_time_s - 1e-9:
+            return False
+        self._ended = True
+        if self._last_clock_sent != self.sim_time:
+            self._publish_clock()
+        self.get_logger().info(f"end_time_s reached: holding at sim time {self.sim_time:.4f} s")
+        return True
 
     def _may_step(self, now: float) -> bool:
         """May the next step start now? Applies the command due at this sim time."""
