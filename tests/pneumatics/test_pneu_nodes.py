@@ -173,8 +173,9 @@ def test_pneumatics_fuzzed_limb_curves_over_dds(ros_domain, rclpy_context, procs
             h.spin(0.004)
 
         fire()
-        h.spin(0.5)
-        assert len(h.volts) >= 0.9 * len(sent), (len(h.volts), len(sent))
+        # every command is answered by one RegulatorVoltages (the command's or a vent's)
+        h.spin_until(lambda: len(h.volts) >= len(sent))
+        assert len(h.volts) >= len(sent), (len(h.volts), len(sent))
         assert _all_within_limits(h)
         assert p.poll() is None, "node died on fuzzed input: " + procs.output(p)
     finally:

@@ -13,7 +13,8 @@ recorder closes the bag last); then summarises the bag beside the paper's number
 * ``bag/``           the rosbag2 (MCAP) bag of every topic of the graph
 * ``summary.json``   the analysis summary plus the paper's figures
 * ``plots/*.png``    XY path, speed, power, limb curves, pressures
-* ``gait.gif``       the gait, rendered headless by the sim node
+* ``gait.gif``       the gait, rendered headless: by the sim node while it runs in real time,
+                     from the bag's odom and joint_states after a ``--fast`` run
 * ``graph.log``      every node's output, prefixed with its name
 
 The equivalent on a full ROS 2 install is ``ros2 launch soft_quad_bringup
@@ -139,8 +140,34 @@ def graph_values(args, out_dir: Path) -> dict:
             + [f"{k}={v}" for k, v in effective.items()])
     return {**gait, "engine": args.engine, "real_time_factor": 0.0 if args.fast else 1.0,
             "end_time_s": float(args.duration_s), "gui": bool(args.gui),
-            "video": str(out_dir / "gait.gif") if args.video else "", "record": True,
+            # real time: the sim renders the GIF while it runs (real time leaves it the wall time);
+            # --fast: rendered from the bag afterwards (render_gif_from_bag), the graph renders nothing
+            "video": str(out_dir / "gait.gif") if args.video and not args.fast else "", "record": True,
             "bag": str(out_dir / "bag"), "metadata": meta}
+
+
+def render_gif_from_bag(bag: Path, path: Path) -> int:
+    """``gait.gif`` from the bag's ``odom`` and ``joint_states`` (:mod:`soft_quad_sim.replay`); returns the frames."""
+    import bisect
+
+    import numpy as np
+
+    from soft_quad_analysis.summary import T_ODOM, BagData
+    from soft_quad_sim import replay
+
+    d = BagData(bag, topics=[T_ODOM, ("joint_states", "sensor_msgs/msg/JointState")])
+    od, js = d.msgs["odom"], d.msgs["joint_states"]
+    if not od or not js:
+        raise RuntimeError(f"{bag} has no odom or no joint_states to render")
+    t_odom = [t for t, _, _ in od]
+
+    def states():
+        for i in replay.frame_indices([t for t, _, _ in js], replay.DEFAULT_FPS):
+            t, _, m = js[i]
+            pose = od[max(0, bisect.bisect_right(t_odom, t + 1e-9) - 1)][2].pose.pose
+            p, o = pose.position, pose.orientation
+            yield (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), dict(zip(m.name, np.asarray(m.position, float)))
+    return replay.render_gif(states(), path, replay.DEFAULT_FPS)
 
 
 def build_graph(args, out_dir: Path) -> list[NodeSpec]:
@@ -427,7 +454,9 @@ def parse_args(argv=None):
                     help="physics engine of the sim node: pybullet (the paper's, default) or mujoco "
                          "(the same robot, several times faster)")
     ap.add_argument("--gui", action="store_true", help="the engine's GUI window (needs a display)")
-    ap.add_argument("--no-video", dest="video", action="store_false", help="do not write gait.gif")
+    ap.add_argument("--no-video", dest="video", action="store_false",
+                    help="do not write gait.gif (real time: rendered while the sim runs; --fast: from the bag "
+                         "after the run, about 4 s per 10 s of sim time)")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
     ap.add_argument("--timeout-s", type=float, default=None,
                     help="wall-time limit (default: 30 s + 4 x duration)")
@@ -570,6 +599,14 @@ def main(argv=None) -> int:
         plots.plot_bag(bag, out_dir / "plots")
     except Exception as e:  # plots are a convenience; the summary stands without them
         print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
+    if args.video and args.fast:
+        t_gif = time.monotonic()
+        try:
+            n = render_gif_from_bag(bag, out_dir / "gait.gif")
+            print(f"[main_job] gait.gif: {n} frames rendered from the bag in {time.monotonic() - t_gif:.1f} s "
+                  f"(--fast renders after the run; --no-video leaves it out)")
+        except Exception as e:  # the GIF is a convenience, like the plots
+            print(f"[main_job] warning: gait.gif failed: {e}", file=sys.stderr)
     _print_report(h, out_dir, args, paper, source)
     print(timing.report(args.fast))
     return 0 if status == "done" else 130

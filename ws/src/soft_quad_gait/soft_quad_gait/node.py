@@ -406,7 +406,7 @@ class GaitGeneratorNode(Node):
         """A warning, at most once per WARN_PERIOD_S per reason (``key``; "invalid": the text without numbers)."""
         if key == "invalid":
             key = "invalid:" + re.sub(r"[-+]?[0-9][0-9.e+-]*", "#", text)
-        now = time.monotonic()
+        now = time.monotonic()          # wall time: limits how often a person is warned
         if now - self._warned.get(key, -math.inf) >= WARN_PERIOD_S:
             self._warned[key] = now
             self.get_logger().warn(text)

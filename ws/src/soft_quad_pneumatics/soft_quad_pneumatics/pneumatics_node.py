@@ -175,7 +175,7 @@ class PneumaticsNode(Node):
         self.state = (_WARN, "waiting for limb_curves (all PMAs vented)")
         self.commands = 0
         self.rejected = 0
-        self._last_diag = 0.0
+        self._last_diag_ns: int | None = None   # node-clock time of the last diagnostic
         self.timer = self.create_timer(1.0 / self.rate_hz, self._tick)
         self._publish_voltages(np.zeros(NUM_PMAS), np.zeros(NUM_PMAS))
         self.get_logger().info(
@@ -220,7 +220,7 @@ class PneumaticsNode(Node):
             self._apply(msg, now)
             return
         if stamp > now + self.MAX_LEAD_NS:
-            t = time.monotonic()
+            t = time.monotonic()           # wall time: limits how often a person is warned
             if t - self._last_lead_warn > 1.0:
                 self._last_lead_warn = t
                 self.get_logger().warning(
@@ -318,7 +318,7 @@ class PneumaticsNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
         self.pub_diag.publish(arr)
-        self._last_diag = time.monotonic()
+        self._last_diag_ns = self._now_ns()
 
     # --- loop ---
     def _time_msg(self, t_ns: int):
@@ -449,8 +449,8 @@ class PneumaticsNode(Node):
                 self.get_logger().error(f"backend read failed: {e}", throttle_duration_sec=1.0)
                 self._supply_p, self._flow_acc = math.nan, [math.nan, 1.0]
             self._publish_supply(now.to_msg())
-        if time.monotonic() - self._last_diag >= 1.0:
-            self._publish_diag()
+        if self._last_diag_ns is None or now_ns - self._last_diag_ns >= 1_000_000_000:
+            self._publish_diag()             # once per second of the node clock
 
     def on_shutdown(self):
         """0 V everywhere, publish it, wait (briefly) until subscribers have it (run_node's hook)."""

@@ -245,7 +245,7 @@ class SimNode(Node):
             self._advance()          # the command the sim was waiting for: go on at once
 
     def _warn_throttled(self, text: str) -> None:
-        now = time.monotonic()
+        now = time.monotonic()          # wall time: limits how often a person is warned
         if now - self._last_warn > 1.0:
             self._last_warn = now
             self.get_logger().warning(text)
