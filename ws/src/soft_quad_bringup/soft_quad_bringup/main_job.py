@@ -45,11 +45,6 @@ PAPER = {
     "body_length_m": C.BODY_LENGTH_M,
     "cost_of_transport": C.COST_OF_TRANSPORT_PROTOTYPE,
 }
-#: Table VII: peak angular speed per turn radius [rad m^-1 s^-1], (direction, lambda cm) -> (PyBullet, prototype)
-TABLE_VII = {
-    ("right", 40): (2.36, 1.99), ("right", 50): (1.64, 1.40), ("right", 60): (1.16, 1.02),
-    ("left", 40): (2.27, 1.92), ("left", 50): (1.57, 1.36), ("left", 60): (1.11, 0.99),
-}
 
 PROFILES = ("trot", "turn-left", "turn-right", "crawl")
 #: after the sim reached its end, wait at most this long [wall s] for the energy monitor to catch up
@@ -338,7 +333,7 @@ def paper_figures(args, params) -> tuple[dict, str]:
     """
     from soft_quad_gait.gaits import PAPER_BEST_TROT
 
-    from .reproduce import FIXED_DISTANCE_M, OMEGA_LABEL, TABLE_IX, TABLE_VIII
+    from .reproduce import FIXED_DISTANCE_M, OMEGA_LABEL, TABLE_IX, TABLE_VII, TABLE_VIII
 
     def same(a, b):
         return abs(a - b) < 1e-6

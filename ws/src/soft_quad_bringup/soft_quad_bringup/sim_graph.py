@@ -37,7 +37,7 @@ CLOCK_PERIOD_S = 0.02
 ENERGY_RATE_HZ = 10.0
 #: environment of every node: synchronous publication in Fast DDS (the data is sent in the
 #: publishing thread, no hand-off to a background thread): measured on the 2-core machine, the
-#: graph's CPU per simulated second fell from about 0.5 to 0.34 s; an explicit setting wins
+#: graph's CPU per simulated second is about 0.34 s with it and 0.5 s without; an explicit setting wins
 ENV = {"RMW_FASTRTPS_PUBLICATION_MODE": "SYNCHRONOUS"}
 
 

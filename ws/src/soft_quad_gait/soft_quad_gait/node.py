@@ -306,6 +306,12 @@ class GaitGeneratorNode(Node):
         if not self._holding():
             self.destroy_timer(self._wait_timer)
             self._wait_timer = None
+            if self._next_ns is None:
+                # the grid starts at the period boundary at or before the clock (t = 0 at a held start),
+                # whatever the timer's state: the samples are the same in every run
+                period_ns = int(round(1e9 / float(self.get_parameter("rate_hz").value)))
+                now_ns = self.get_clock().now().nanoseconds
+                self._next_ns = self._grid0_ns = (now_ns // period_ns) * period_ns
             self._tick()            # the samples due now (the clock may not move until they are out)
 
     def _tick(self):

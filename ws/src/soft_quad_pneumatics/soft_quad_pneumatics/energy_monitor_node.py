@@ -19,8 +19,11 @@ time: when a sample at or past the next multiple of that period has been
 integrated, stamped with that sample's stamp. Each message therefore holds
 the energy up to its stamp, whatever the delivery order or the machine's
 load (the main job waits for the message at its end time before it stops
-the graph). Until the first sample arrives a node-clock timer publishes at
-the same rate (an idle monitor is visible); ``~/reset`` (std_srvs/Trigger)
+the graph). On wall time (no ``use_sim_time``: the real robot) a timer
+publishes at the same rate until the first supply message arrives, so an
+idle monitor is visible; on sim time it does not (the supply samples follow
+the clock from its start, and a message stamped by the clock could sort
+after samples still on their way); ``~/reset`` (std_srvs/Trigger)
 zeroes everything and publishes at once. At exit the samples still queued
 are integrated and a summary is printed (no message: the bag's last
 EnergyState is the one at the last period boundary, the same in every run).
@@ -79,13 +82,16 @@ class EnergyMonitorNode(Node):
         self.create_subscription(Odometry, "odom", self._on_odom, d)
         self.pub = self.create_publisher(EnergyState, "energy", 100)
         self.srv = self.create_service(Trigger, "~/reset", self._on_reset)
-        self._idle_timer = self.create_timer(1.0 / rate, self._on_idle_timer)
+        self._idle_timer = None
+        if not self.get_parameter("use_sim_time").value:
+            self._idle_timer = self.create_timer(1.0 / rate, self._on_idle_timer)
 
     def _t(self, stamp) -> float:
         t = _stamp_s(stamp)
         return t if t > 0 else self.get_clock().now().nanoseconds * 1e-9
 
     def _on_pressure(self, msg: FluidPressure):
+        self._stop_idle_timer()
         p = msg.fluid_pressure - self.p_atm
         if not math.isfinite(p):
             self.integ.invalid += 1
@@ -93,6 +99,7 @@ class EnergyMonitorNode(Node):
         self._integrate(self.pairs.pressure(self._t(msg.header.stamp), p))
 
     def _on_flow(self, msg: SupplyFlow):
+        self._stop_idle_timer()
         self._integrate(self.pairs.flow(self._t(msg.header.stamp), msg.flow))
 
     def _integrate(self, pairs) -> None:
@@ -104,7 +111,9 @@ class EnergyMonitorNode(Node):
             if self._published_k is None or k > self._published_k:
                 self._published_k = k
                 self._publish(t)
-        if self._idle_timer is not None and self._t_last is not None:
+
+    def _stop_idle_timer(self) -> None:
+        if self._idle_timer is not None:
             self.destroy_timer(self._idle_timer)       # the samples drive publishing from now on
             self._idle_timer = None
 

@@ -110,7 +110,7 @@ class SimEngine(abc.ABC):
     # -- commands ------------------------------------------------------------
     def joint_targets(self, theta, phi) -> np.ndarray:
         """(40,) joint angles of the (validated) curves (theta, phi) (eq. 4 spread over the joints)."""
-        return np.concatenate([M.curves_to_joint_angles(theta[j], phi[j], self._n) for j in range(5)])
+        return M.curves_to_joint_angles(theta, phi, self._n).reshape(-1)     # (5, n) module by module
 
     @property
     def joint_names(self) -> list[str]:
@@ -156,14 +156,19 @@ class SimEngine(abc.ABC):
         self.time_s = 0.0
         self._steps = 0
 
-    def set_curves(self, theta, phi) -> None:
+    def set_curves(self, theta, phi, validated: bool = False) -> None:
         """Command the five modules' curve parameters (order FR, FL, BL, BR, B).
 
         Raises ValueError (and keeps the previous command) when the command
         breaks the LimbCurves contract (soft_quad_core.curves); phi above the
-        config's phi_max_rad saturates.
+        config's phi_max_rad saturates. ``validated``: ``theta`` and ``phi``
+        are what ``validate_curves(..., config.phi_max_rad)`` returned (the
+        sim node checks each command on arrival), so they are not checked again.
         """
-        th, ph = validate_curves(theta, phi, self.config.phi_max_rad)
+        if validated:
+            th, ph = np.asarray(theta, dtype=float), np.asarray(phi, dtype=float)
+        else:
+            th, ph = validate_curves(theta, phi, self.config.phi_max_rad)
         self._theta, self._phi = th, ph
         self._cmd = self.joint_targets(th, ph)
         self._cmd_changed = True

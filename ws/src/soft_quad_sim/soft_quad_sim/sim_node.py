@@ -223,7 +223,7 @@ class SimNode(Node):
     def _on_curves(self, msg: LimbCurves):
         t0 = time.perf_counter()
         try:
-            th, ph = validate_curves(list(msg.theta), list(msg.phi), self.sim.config.phi_max_rad)
+            th, ph = validate_curves(msg.theta, msg.phi, self.sim.config.phi_max_rad)
         except ValueError as e:
             self.n_rejected += 1
             self._warn_throttled(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
@@ -391,7 +391,7 @@ class SimNode(Node):
                 return False
         cmd = self.schedule.due(self.sim_time)
         if cmd is not None:
-            self.sim.set_curves(*cmd)
+            self.sim.set_curves(*cmd, validated=True)     # checked in _on_curves
         return True
 
     def _wait_for_command(self, now: float) -> None:
