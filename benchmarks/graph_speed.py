@@ -10,7 +10,8 @@ difference of the sim durations over the difference of the total wall times
 (start-up, shutdown and the summary cancel). Beside it: the real-time factor
 the main job measured itself (from the first ``/clock`` to the end) and the
 CPU each node spent per simulated second. ``--video`` adds the fast pair with
-the GIF rendered (its frames cost wall time of their own). ``--repo`` runs
+the GIF (under ``--fast`` rendered from the bag after the graph has stopped:
+the main job's wall time grows, the graph's does not). ``--repo`` runs
 another checkout's ``scripts/run.sh`` (e.g. an older commit, for a before /
 after comparison; figures it does not produce are left out).
 

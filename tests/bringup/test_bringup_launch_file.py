@@ -144,7 +144,7 @@ def test_shared_definition_names_real_executables_configs_and_parameters():
     assert used_args == set(sim_graph.ARGS), "every graph argument sets something"
     # each held start waits for a topic that started nodes subscribe, and each topic has one holder
     waits = [d.waits_for for d in sim_graph.GRAPH if d.waits_for]
-    assert sorted(waits) == ["limb_curves", "odom", "supply/flow"]
+    assert sorted(waits) == ["energy", "limb_curves", "odom", "supply/flow"]
     for t in waits:
         assert any(t in d.subscribes for d in sim_graph.GRAPH), t
     assert (INSTALL / "soft_quad_bringup" / "share" / "soft_quad_bringup" / "launch" / LAUNCH.name).exists()

@@ -86,7 +86,8 @@ class NodeDef:
     topic has as many matched subscribers as there are started nodes that
     subscribe it (its ``wait_for_subscribers`` parameter): the sim holds t = 0
     for ``odom``'s, the gait generator its first ``limb_curves`` for theirs,
-    the pneumatics its first supply samples for theirs. No subscriber then
+    the pneumatics its first supply samples for theirs, the energy monitor
+    its first EnergyState messages for the recorder. No subscriber then
     misses the start of the run (a graph several times faster than real time
     would lose its first seconds to discovery), so the bag and the energy
     integral hold the whole run.
@@ -108,9 +109,9 @@ class NodeDef:
 #: closes the bag last and holds the energy monitor's final state.
 GRAPH: tuple[NodeDef, ...] = (
     NodeDef("recorder", "soft_quad_analysis", "recorder", args={"output": "bag", "metadata": "metadata"},
-            when="record", subscribes=("odom", "limb_curves", "supply/flow")),
+            when="record", subscribes=("odom", "limb_curves", "supply/flow", "energy")),
     NodeDef("energy_monitor", "soft_quad_pneumatics", "energy_monitor", subscribes=("odom", "supply/flow"),
-            params={"publish_rate_hz": ENERGY_RATE_HZ}),
+            waits_for="energy", params={"publish_rate_hz": ENERGY_RATE_HZ}),
     NodeDef("pneumatics", "soft_quad_pneumatics", "pneumatics", params={"backend": "sim"},
             subscribes=("limb_curves",), waits_for="supply/flow"),
     # lockstep: the sim applies limb_curves at their stamps and waits for the gait

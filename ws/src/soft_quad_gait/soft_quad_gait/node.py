@@ -115,7 +115,8 @@ class GaitGeneratorNode(Node):
                 "arrives on odom_topic (false = feedforward only)")
         declare(self, "wait_for_subscribers", 0,
                 "publish no limb_curves until the topic has this many matched subscribers (the sim, the "
-                "pneumatics, a recorder), so none misses the start of the run; 0 = at once", 0, 100,
+                "pneumatics, a recorder) and the node clock runs, so none misses the start of the run; "
+                "0 = at once", 0, 100,
                 read_only=True)
         declare(self, "wait_timeout_s", 30.0, "publish anyway (with a warning) after waiting this long for "
                 "subscribers [wall s]", 0.0, 3600.0, read_only=True)
@@ -292,7 +293,10 @@ class GaitGeneratorNode(Node):
         if self._wait_for <= 0:
             return False
         have = self._pub.get_subscription_count()
-        if have < self._wait_for and time.monotonic() < self._wait_until:
+        # and until the clock runs: a sim in lockstep first steps the start pose's period and sends
+        # /clock when it waits for the first sample, so that sample is always applied at the same time
+        ticking = self.get_clock().now().nanoseconds > 0
+        if (have < self._wait_for or not ticking) and time.monotonic() < self._wait_until:
             return True
         if have < self._wait_for:
             self.get_logger().warn(f"publishing with {have} of {self._wait_for} limb_curves subscribers "

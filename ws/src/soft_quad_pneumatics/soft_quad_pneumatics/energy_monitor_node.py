@@ -23,7 +23,8 @@ the graph). On wall time (no ``use_sim_time``: the real robot) a timer
 publishes at the same rate until the first supply message arrives, so an
 idle monitor is visible; on sim time it does not (the supply samples follow
 the clock from its start, and a message stamped by the clock could sort
-after samples still on their way); ``~/reset`` (std_srvs/Trigger)
+after samples still on their way); ``wait_for_subscribers`` holds the messages, in order, until ``energy``
+has that many subscribers (the main job's recorder). ``~/reset`` (std_srvs/Trigger)
 zeroes everything and publishes at once. At exit the samples still queued
 are integrated and a summary is printed (no message: the bag's last
 EnergyState is the one at the last period boundary, the same in every run).
@@ -32,8 +33,10 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_srvs.srv import Trigger
@@ -67,6 +70,14 @@ class EnergyMonitorNode(Node):
                              5e4, 1.2e5, read_only=True)
         rate = declare(self, "publish_rate_hz", 10.0, "EnergyState rate [Hz].", 0.1, 1000.0,
                        read_only=True)
+        self._wait_for = declare(self, "wait_for_subscribers", 0,
+                                 "hold the EnergyState messages (in order) until energy has this many matched "
+                                 "subscribers (a recorder), so none misses the first; 0 = at once", 0, 100,
+                                 read_only=True)
+        self._wait_until = time.monotonic() + declare(
+            self, "wait_timeout_s", 30.0, "publish anyway (with a warning) after waiting this long for "
+            "subscribers [wall s]", 0.0, 3600.0, read_only=True)     # wall time: a bound on the held start
+        self._held: list = []
         self.integ = EnergyIntegrator(self.convention, gap)
         self.distance_m = 0.0
         self._last_xy = None
@@ -82,6 +93,8 @@ class EnergyMonitorNode(Node):
         self.create_subscription(Odometry, "odom", self._on_odom, d)
         self.pub = self.create_publisher(EnergyState, "energy", 100)
         self.srv = self.create_service(Trigger, "~/reset", self._on_reset)
+        if self._wait_for > 0:
+            self._hold_timer = self.create_timer(0.05, self._flush_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._idle_timer = None
         if not self.get_parameter("use_sim_time").value:
             self._idle_timer = self.create_timer(1.0 / rate, self._on_idle_timer)
@@ -168,7 +181,27 @@ class EnergyMonitorNode(Node):
         m.mass = float(self.mass_kg)
         m.gaps = int(self.integ.gaps)
         m.out_of_order = int(self.integ.out_of_order)
-        self.pub.publish(m)
+        if self._wait_for > 0:
+            self._held.append(m)
+            self._flush_held()
+        else:
+            self.pub.publish(m)
+
+    def _flush_held(self) -> None:
+        """Held start: publish the messages kept so far once ``energy`` has its subscribers."""
+        if self._wait_for <= 0:
+            return
+        have = self.pub.get_subscription_count()
+        if have < self._wait_for and time.monotonic() < self._wait_until:
+            return
+        if have < self._wait_for:
+            self.get_logger().warn(f"publishing with {have} of {self._wait_for} energy subscribers "
+                                   f"(wait_timeout_s passed)")
+        self._wait_for = 0
+        self.destroy_timer(self._hold_timer)
+        for m in self._held:
+            self.pub.publish(m)
+        self._held.clear()
 
     def on_shutdown(self):
         drain_subscriptions(self)       # samples still queued at the stop count too (in the summary)
