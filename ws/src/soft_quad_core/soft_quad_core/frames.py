@@ -62,16 +62,34 @@ def relative_to_parents(pos, quat, parent_idx) -> tuple[np.ndarray, np.ndarray]:
 
     ``pos`` (L, 3), ``quat`` (L, 4) in the common (world) frame; ``parent_idx``
     (L,) from :func:`parent_indices`. Frames whose parent index is -1 keep
-    their common-frame pose (e.g. ``base_link`` in ``odom``).
+    their common-frame pose (e.g. ``base_link`` in ``odom``). Written out
+    component by component (R(q_p)^T (p - p_p) and conj(q_p) q): about half
+    the numpy calls of the general quaternion functions, for the sim's /tf.
     """
     pos = np.asarray(pos, dtype=float)
     quat = np.asarray(quat, dtype=float)
     pi = np.asarray(parent_idx, dtype=int)
-    has = pi >= 0
-    qp = np.where(has[:, None], quat[np.maximum(pi, 0)], np.array([0.0, 0.0, 0.0, 1.0]))
-    pp = np.where(has[:, None], pos[np.maximum(pi, 0)], 0.0)
-    qc = quat_conj(qp)
-    return quat_rotate(qc, pos - pp), quat_mul(qc, quat)
+    root = pi < 0
+    j = np.where(root, 0, pi)
+    qp = quat[j]
+    qp[root] = (0.0, 0.0, 0.0, 1.0)
+    d = pos - pos[j]
+    d[root] = pos[root]
+    x, y, z, w = qp.T
+    dx, dy, dz = d.T
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    rel_p = np.empty_like(d)
+    rel_p[:, 0] = (1 - 2 * (yy + zz)) * dx + 2 * (xy + wz) * dy + 2 * (xz - wy) * dz
+    rel_p[:, 1] = 2 * (xy - wz) * dx + (1 - 2 * (xx + zz)) * dy + 2 * (yz + wx) * dz
+    rel_p[:, 2] = 2 * (xz + wy) * dx + 2 * (yz - wx) * dy + (1 - 2 * (xx + yy)) * dz
+    bx, by, bz, bw = quat.T
+    rel_q = np.empty_like(quat)          # conj(qp) * quat
+    rel_q[:, 0] = w * bx - x * bw - y * bz + z * by
+    rel_q[:, 1] = w * by + x * bz - y * bw - z * bx
+    rel_q[:, 2] = w * bz - x * by + y * bx - z * bw
+    rel_q[:, 3] = w * bw + x * bx + y * by + z * bz
+    return rel_p, rel_q
 
 
 def compose_to_root(rel_pos, rel_quat, parent_idx) -> tuple[np.ndarray, np.ndarray]:

@@ -16,5 +16,6 @@ sim:
     lockstep_period_s: 0.01  # the controller's sample period: 1 / gait_generator rate_hz
     lockstep_timeout_s: 1.0  # step on with the last command after waiting this long (wall) [s]
     clock_period_s: 0.01     # publish /clock every this much sim time (and while waiting); 0 = every step [s]
+    tf_period_s: 0.03333333333333333  # /tf (odom -> base_link, every link) every this much sim time; 0 = none [s]
     record_path: ""
     record_fps: 15.0
