@@ -14,6 +14,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import os
+import queue
 import re
 import signal
 import sys
@@ -358,7 +359,6 @@ def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop,
     import contextlib
 
     from distributed import Client, LocalCluster
-    from distributed import wait as dask_wait
 
     with contextlib.ExitStack() as stack:
         keeper = None
@@ -381,6 +381,7 @@ def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop,
         it = iter(todo)
         meta = {}   # future key -> (index, key, point)
         live = {}   # future key -> future, submitted and not yet handled
+        finished = queue.Queue()   # futures, put there by dask's done callbacks
 
         def submit_one():
             nxt = next(it, None)
@@ -391,19 +392,25 @@ def _run_dask(todo, settings, workers, scheduler, max_in_flight, handle, stop,
                                 key=f"soft_quad_trial-{key}-{time.monotonic_ns()}")
             meta[fut.key] = nxt
             live[fut.key] = fut
+            fut.add_done_callback(finished.put)
             return True
 
         for _ in range(max_in_flight):
             if not submit_one():
                 break
         while live and not stop.flag:
+            done = []
             try:
-                done, _ = dask_wait(list(live.values()), timeout=0.5, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                done = ()
+                done.append(finished.get(timeout=0.5))
+                while True:
+                    done.append(finished.get_nowait())
+            except queue.Empty:
+                pass
             for fut in done:
+                if fut.key not in live:
+                    continue
                 i, key, p = meta.pop(fut.key)
-                live.pop(fut.key, None)
+                live.pop(fut.key)
                 try:
                     row = fut.result()
                 except Exception as e:
