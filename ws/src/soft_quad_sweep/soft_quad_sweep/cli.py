@@ -108,7 +108,7 @@ def _add_exec_args(p):
     e.add_argument("--backend", choices=["process", "dask", "serial"], default=None,
                    help="default: process, or dask when --scheduler is given")
     e.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="run on this Dask distributed scheduler (e.g. from dask-jobqueue on SLURM)")
+                   help="run on this running Dask distributed scheduler (SLURM: see --slurm)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
