@@ -176,3 +176,49 @@ def test_bridge_port_in_use_is_a_clear_error(ros_domain, procs):
         assert f"cannot serve on 127.0.0.1:{port}" in procs.output(p), procs.output(p)
     finally:
         s.close()
+
+
+def test_bridge_on_sim_time_sends_the_clock(ros_domain, rclpy_context, procs):
+    """With use_sim_time the server has the time capability and sends /clock's time to its clients."""
+    import websockets
+    from rosgraph_msgs.msg import Clock
+
+    node = rclpy.create_node("fox_clock", context=rclpy_context)
+    pub = node.create_publisher(Clock, "/clock", 10)
+    stop = threading.Event()
+
+    def publish():
+        k = 0
+        while not stop.is_set():
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = 100 + k // 50, (k % 50) * 20_000_000
+            pub.publish(c)
+            k += 1
+            time.sleep(0.01)
+    th = threading.Thread(target=publish, daemon=True)
+    th.start()
+    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
+                          "-p", "port:=0", "-p", "use_sim_time:=true"])
+    try:
+        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
+            procs.output(bridge)
+        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
+
+        async def session():
+            async with websockets.connect(url, subprotocols=[SDK]) as ws:
+                info = await _recv_json(ws, "serverInfo")
+                assert "time" in info["capabilities"]
+                times = []
+                while len(times) < 5:
+                    m = await asyncio.wait_for(ws.recv(), 20)
+                    if isinstance(m, bytes) and m[0] == 0x02:
+                        times.append(struct.unpack_from("<Q", m, 1)[0])
+                return times
+        times = asyncio.run(asyncio.wait_for(session(), 60))
+        assert times == sorted(times) and all(100 * 10**9 <= t < 200 * 10**9 for t in times), times
+        assert all(t % 20_000_000 == 0 for t in times)
+    finally:
+        stop.set()
+        th.join(5)
+        node.destroy_node()
+        assert procs.stop(bridge) == 0, procs.output(bridge)

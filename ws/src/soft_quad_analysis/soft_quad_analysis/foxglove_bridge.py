@@ -18,7 +18,10 @@ channel, so an idle bridge costs the graph nothing but the discovery poll.
 Subscriptions match the publishers' QoS as the recorder does (transient-local
 where every publisher offers it, so ``robot_description`` reaches a client
 that subscribes late). Messages carry the node clock's time (sim time with
-``use_sim_time``).
+``use_sim_time``); with ``use_sim_time`` the server also advertises the
+``time`` capability and sends the ``/clock`` time to the clients (at most every
+``TIME_PERIOD_S`` of sim time), so Foxglove's timeline follows the sim, as with
+the C++ bridge.
 
 Listens on ``host`` (default 127.0.0.1, this machine only; ``0.0.0.0`` for
 every interface) and ``port`` (default 8765; 0 = a free port, logged). Bad
@@ -28,12 +31,14 @@ install the C++ ``ros-jazzy-foxglove-bridge`` serves the same topics.
 """
 from __future__ import annotations
 
+import struct
 import sys
 import threading
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from soft_quad_core.rosnode import declare, run_node
 
@@ -42,6 +47,8 @@ from .recorder_node import _import_msg, adapt_qos
 
 #: topics not bridged unless named in ``topics``
 EXCLUDED = ('/parameter_events', '/rosout')
+#: with use_sim_time, the clients get the sim time at most this often [sim s]
+TIME_PERIOD_S = 0.01
 
 
 def ros2msg_schema(msgtype: str) -> tuple[str, bytes]:
@@ -95,15 +102,23 @@ class FoxgloveBridge(Node):
         self.skipped: dict[str, str] = {}
         self.listener = _Listener()
         host = str(p('host').value)
+        self.sim_time = bool(p('use_sim_time').value)
+        caps = [foxglove.Capability.Time] if self.sim_time else []
         try:
             self.server = foxglove.start_server(name='soft_quad', host=host, port=int(p('port').value),
-                                                server_listener=self.listener, context=self.fox_context)
+                                                capabilities=caps, server_listener=self.listener,
+                                                context=self.fox_context)
         except Exception as exc:  # noqa: BLE001 - e.g. the port is in use
             raise RuntimeError(f'cannot serve on {host}:{p("port").value}: {exc}') from None
         self.url = f'ws://{host}:{self.server.port}'
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(float(p('discovery_period_s').value), self.discover, clock=steady)
         self.create_timer(0.02, self.reconcile, clock=steady)
+        self._last_time_ns = None
+        if self.sim_time:
+            from rosgraph_msgs.msg import Clock as ClockMsg
+            self.create_subscription(ClockMsg, '/clock', self._on_clock,
+                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.get_logger().info(f'Foxglove WebSocket server on {self.url} (open it in Foxglove: '
                                f'Open connection -> Foxglove WebSocket)')
         self.discover()
@@ -134,6 +149,17 @@ class FoxgloveBridge(Node):
             self.channels[name] = f.Channel(name, message_encoding='cdr', context=self.fox_context,
                                             schema=f.Schema(name=schema_name, encoding='ros2msg', data=schema))
             self.types[name] = types[0]
+
+    def _on_clock(self, data: bytes) -> None:
+        """/clock (serialised rosgraph_msgs/Clock: CDR header, int32 sec, uint32 nanosec) -> the clients' time."""
+        if len(data) < 12:
+            return
+        sec, nsec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+        t = sec * 1_000_000_000 + nsec
+        last = self._last_time_ns
+        if last is None or t - last >= TIME_PERIOD_S * 1e9 or t < last:
+            self._last_time_ns = t
+            self.server.broadcast_time(t)
 
     def _skip(self, name: str, why: str) -> None:
         self.skipped[name] = why
