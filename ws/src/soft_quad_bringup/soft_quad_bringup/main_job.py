@@ -131,14 +131,18 @@ def graph_values(args, out_dir: Path) -> dict:
     # the effective gait parameters go into the bag, so that the analysis can tell the
     # commanded parameters (D, f, ...) from what it measures
     effective = effective_gait(args).to_dict()
-    meta = ([f"profile={args.profile}", f"duration_s={args.duration_s:g}", f"engine={args.engine}"]
+    meta = ([f"profile={args.profile}", f"duration_s={args.duration_s:g}", f"engine={args.engine}",
+             f"terrain={args.terrain}"]
             + [f"{k}={v}" for k, v in effective.items()])
-    return {**gait, "engine": args.engine, "real_time_factor": 0.0 if args.fast else 1.0,
+    return {**gait, "engine": args.engine, "terrain": args.terrain, "real_time_factor": 0.0 if args.fast else 1.0,
             "end_time_s": float(args.duration_s), "gui": bool(args.gui),
             # real time: the sim renders the GIF while it runs (real time leaves it the wall time);
             # --fast: rendered from the bag afterwards (render_gif_from_bag), the graph renders nothing
             "video": str(out_dir / "gait.gif") if args.video and not args.fast else "", "record": True,
-            "bag": str(out_dir / "bag"), "metadata": meta}
+            "bag": str(out_dir / "bag"), "metadata": meta,
+            "foxglove": bool(getattr(args, "foxglove", False)),
+            "foxglove_port": int(getattr(args, "foxglove_port", 8765)),
+            "foxglove_host": str(getattr(args, "foxglove_host", "127.0.0.1"))}
 
 
 def render_gif_from_bag(bag: Path, path: Path) -> int:
@@ -287,6 +291,31 @@ def _num(d: dict, *path, default=float("nan")) -> float:
         return default
 
 
+def terrain_summary(summary: dict, spec: str) -> dict:
+    """The ground of the run and base_link's progress over it: up the incline and height gained
+    (``soft_quad_core.measures.slope_progress`` of the odom's first and last positions)."""
+    from soft_quad_core.measures import slope_progress
+    from soft_quad_sim.terrain import parse_spec
+
+    t = parse_spec(spec)
+    out = {"spec": t.spec(), "kind": t.kind, "slope_rad": t.slope_rad if t.kind == "slope" else 0.0,
+           "uphill_rad": t.uphill_rad, "slope_progress_m": None, "slope_speed_mps": None, "height_gained_m": None}
+    m = summary.get("motion") or {}
+    if m.get("start_xyz_m") and m.get("end_xyz_m"):
+        prog, dz = slope_progress([m["start_xyz_m"], m["end_xyz_m"]], out["slope_rad"], t.uphill_rad)
+        T = m.get("duration_s") or 0.0
+        out.update(slope_progress_m=prog, height_gained_m=dz, slope_speed_mps=prog / T if T > 0 else None)
+    return out
+
+
+def terrain_line(t: dict) -> str:
+    """One line of the run's progress over its ground (:func:`terrain_summary`)."""
+    def cm(v, spec=".1f"):
+        return "—" if v is None else format(100.0 * v, spec)
+    return (f"  terrain {t['spec']}: base_link moved {cm(t['slope_progress_m'])} cm up the ground plane "
+            f"({cm(t['slope_speed_mps'], '.2f')} cm/s), height gained {cm(t['height_gained_m'])} cm\n")
+
+
 def headline(summary: dict) -> dict:
     """The figures the main job prints, all from the analysis summary of the bag.
 
@@ -419,7 +448,10 @@ def report_lines(h: dict, profile: str, paper: dict | None = None) -> list[str]:
 
 def _print_report(h: dict, out_dir: Path, args, paper: dict, source: str) -> None:
     lines = ["", f"soft_quad main job: {args.profile}, {args.duration_s:g} s of sim time in {args.engine} "
-             f"-> {out_dir}", ""]
+             f"on {args.terrain} ground -> {out_dir}", ""]
+    if args.terrain != "flat":
+        lines += ["  (the paper's columns are its flat-ground figures; on a slope the speeds are horizontal: "
+                  "see summary.json's terrain entry for the progress along the incline)", ""]
     lines += report_lines(h, args.profile, paper)
     lines += ["", f"  {source}",
               "  speeds of base_link from the bag's odom (soft_quad_core.measures): the peak over a window, "
@@ -448,6 +480,11 @@ def parse_args(argv=None):
     ap.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet",
                     help="physics engine of the sim node: pybullet (the paper's, default) or mujoco "
                          "(the same robot, several times faster)")
+    ap.add_argument("--terrain", default="flat", metavar="SPEC",
+                    help="the ground, KIND[:VALUE][,key=value...]: flat (default), slope:ANGLE_RAD "
+                         "(slope:0.17 = 10 deg uphill along the start heading), clutter:MAX_BOX_HEIGHT_M, "
+                         "rough:RMS_HEIGHT_M; keys are soft_quad_sim.terrain.Terrain fields, e.g. "
+                         "rough:0.01,correlation_m=0.05,seed=3 or slope:0.17,friction=0.8")
     ap.add_argument("--gui", action="store_true", help="the engine's GUI window (needs a display)")
     ap.add_argument("--no-video", dest="video", action="store_false",
                     help="do not write gait.gif (real time: rendered while the sim runs; --fast: from the bag "
@@ -456,6 +493,11 @@ def parse_args(argv=None):
     ap.add_argument("--timeout-s", type=float, default=None,
                     help="wall-time limit (default: 30 s + 4 x duration)")
     ap.add_argument("--verbose", action="store_true", help="echo every node's output")
+    ap.add_argument("--foxglove", action="store_true",
+                    help="also start foxglove_bridge: the live graph in Foxglove at ws://HOST:PORT (printed)")
+    ap.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
+    ap.add_argument("--foxglove-host", default="127.0.0.1",
+                    help="its interface (default 127.0.0.1, this machine only; 0.0.0.0 for all)")
     ap.add_argument("--trace", action="store_true",
                     help="write the lockstep traces of sim and gait_generator (trace_*.csv, for "
                          "benchmarks/graph_speed.py)")
@@ -475,8 +517,15 @@ def parse_args(argv=None):
         v = getattr(args, name)
         if not math.isfinite(v) or v <= 0:
             ap.error(f"--{name.replace('_', '-')} must be a positive finite number, got {v}")
+    if not 1 <= args.foxglove_port <= 65535:
+        ap.error(f"--foxglove-port must be in 1..65535, got {args.foxglove_port}")
     if args.timeout_s is not None and not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
         ap.error(f"--timeout-s must be a positive finite number, got {args.timeout_s}")
+    from soft_quad_sim.terrain import parse_spec
+    try:   # the ground, before any node starts; normalised to its canonical spec
+        args.terrain = parse_spec(args.terrain).spec()
+    except ValueError as e:
+        ap.error(f"--terrain: {e}")
     if math.isfinite(args.omega_d) and math.pi < args.omega_d <= math.pi + 1e-3:
         args.omega_d = math.pi   # pi typed with a few digits
     # every gait option against the gait library's own ranges and checks, before any node starts
@@ -500,6 +549,7 @@ def main(argv=None) -> int:
         _paper, source = paper_figures(args, params)
         from soft_quad_analysis.summary import format_gait_parameters
         print(f"[main_job] dry run: profile {args.profile}, {args.duration_s:g} s of sim time, "
+              f"terrain {args.terrain}, "
               f"{'as fast as possible' if args.fast else 'real time'}{', GUI' if args.gui else ''}\n"
               f"  gait: {format_gait_parameters(params.to_dict())}\n  {source}")
         return 0
@@ -549,6 +599,9 @@ def main(argv=None) -> int:
 
     try:
         print(f"[main_job] starting {', '.join(s.name for s in specs)} (log: {out_dir / 'graph.log'})")
+        if args.foxglove:
+            print(f"[main_job] Foxglove: open ws://{args.foxglove_host}:{args.foxglove_port} (Open connection -> "
+                  f"Foxglove WebSocket; layout docs/foxglove_layout.json)", flush=True)
         runner.start()
         status = runner.wait(done, timeout_s=timeout_s, poll_s=0.02)
         if status == "timeout":
@@ -586,7 +639,9 @@ def main(argv=None) -> int:
     paper, source = paper_figures(args, effective_gait(args))
     s["headline"] = h
     s["paper"] = {**PAPER, "compared_with": source, "figures": paper}
-    s["run"] = {"profile": args.profile, "engine": args.engine, "duration_s": args.duration_s,
+    s["terrain"] = terrain_summary(s, args.terrain)
+    s["run"] = {"profile": args.profile, "engine": args.engine, "terrain": args.terrain,
+                "duration_s": args.duration_s,
                 "wall_time_s": wall,
                 "real_time": not args.fast, "node_exit_codes": codes, "timing": timing.figures()}
     (out_dir / "summary.json").write_text(summ.to_json(s))
@@ -603,6 +658,8 @@ def main(argv=None) -> int:
         except Exception as e:  # the GIF is a convenience, like the plots
             print(f"[main_job] warning: gait.gif failed: {e}", file=sys.stderr)
     _print_report(h, out_dir, args, paper, source)
+    if args.terrain != "flat":
+        print(terrain_line(s["terrain"]))
     print(timing.report(args.fast))
     return 0 if status == "done" else 130
 

@@ -5,6 +5,7 @@ sim:
     engine: ""               # "" = the config file's (default pybullet); pybullet | mujoco
     gui: false
     config_file: ""          # a SimConfig YAML such as config/soft_quad.yaml; "" = defaults
+    terrain: ""              # "" = the config file's (default flat); e.g. slope:0.17 | clutter:0.02 | rough:0.01,seed=3
     time_step_s: 0.004166666666666667
     state_every_n_steps: 4
     actuator_lag_s: 0.0
@@ -16,5 +17,6 @@ sim:
     lockstep_timeout_s: 1.0  # step on with the last command after waiting this long (wall) [s]
     clock_period_s: 0.01     # publish /clock every this much sim time (and while waiting); 0 = every step [s]
     end_time_s: 0.0          # hold the simulation at this sim time (scripts/run.sh: --duration-s); 0 = run on [s]
+    tf_period_s: 0.03333333333333333  # /tf (odom -> base_link, every link) every this much sim time; 0 = none [s]
     record_path: ""
     record_fps: 15.0

@@ -25,8 +25,10 @@ the public methods of :class:`SimEngine`:
 ``heel_positions()``              heel points of FR, FL, BL, BR (world)
 ``heel_positions_local()``        chain tips in each module's base frame {O_j}
 ``foot_contacts()``               ground contact and normal force per limb
-``body_contact()``                body module or a coupler on the floor
+``body_contact()``                body module or a coupler on the ground
+``ground_height(x, y)``           height of the terrain (``SimConfig.terrain``)
 ``joint_states()``                names, angles, velocities of the 40 joints
+``link_poses()``                  pose of every URDF link (world), ``link_names`` order
 ``sample()``                      all of the above a trial records, one call
 ``apply_tip_moment(...)``         external moment on a module's tip, one step
 ``render_rgb(w, h)``              headless RGB frame of a following camera
@@ -97,6 +99,7 @@ class SimEngine(abc.ABC):
         self._steps = 0
         self._n = self.config.discs_per_module
         self._joint_names = M.joint_names(self.config)
+        self._link_tree = M.link_tree(self.config)
         lag = self.config.actuator_lag_s
         #: exact discretisation of the first-order actuator lag (1 = no lag)
         self._lag_alpha = 1.0 if lag <= 0 else 1.0 - math.exp(-self.time_step_s / lag)
@@ -115,6 +118,16 @@ class SimEngine(abc.ABC):
     @property
     def joint_names(self) -> list[str]:
         return list(self._joint_names)
+
+    @property
+    def link_names(self) -> list[str]:
+        """The URDF's links (:func:`soft_quad_sim.model.link_tree` order): the rows of :meth:`link_poses`."""
+        return [name for name, _ in self._link_tree]
+
+    @property
+    def link_parents(self) -> list[str]:
+        """Parent link of each of :attr:`link_names` in the URDF ('' for base_link)."""
+        return [parent for _, parent in self._link_tree]
 
     @property
     def step_count(self) -> int:
@@ -136,9 +149,14 @@ class SimEngine(abc.ABC):
 
         Start pose (Sec. V-C): the robot hangs in the given pose (default: the
         stance pose of the paper's best trot, :func:`default_stance_pose`),
-        level, with its base at the origin, lowered until its lowest point is
-        ``base_height_m`` above the floor (default 5 mm; 0 = touching). The
-        trial then lets it settle onto its limbs before the gait starts.
+        level (on a slope: its body parallel to the plane,
+        :meth:`~soft_quad_sim.terrain.Terrain.tilt_quaternion`), heading +x,
+        with its base above the origin, lowered onto the local ground until
+        the first of its colliding parts is ``base_height_m`` above it
+        (default 5 mm; 0 = touching): every colliding link's bounding box
+        clears the highest ground under its footprint
+        (:meth:`~soft_quad_sim.terrain.Terrain.max_height_over`) by at least
+        that. The trial then lets it settle onto its limbs before the gait starts.
         """
         if theta is None or phi is None:
             th0, ph0 = default_stance_pose()
@@ -220,6 +238,17 @@ class SimEngine(abc.ABC):
         return SimSample(self.time_s, pos, orn, lin, self.coupler_positions()[1], contact, force,
                          self.heel_positions(), self.body_contact())
 
+    def _start_height(self, aabbs, base_z: float, clearance_m: float) -> float:
+        """Base height that puts the robot, whose colliding links have the bounding boxes ``aabbs``
+        ((lo (3,), hi (3,)) pairs) with its base at ``base_z``, ``clearance_m`` above the local ground."""
+        t = self.config.terrain
+        lo = min(a[0][2] - t.max_height_over(a[0][0], a[1][0], a[0][1], a[1][1]) for a in aabbs)
+        return base_z - lo + clearance_m
+
+    def ground_height(self, x, y):
+        """Ground height [m] at horizontal positions (x, y): :meth:`soft_quad_sim.terrain.Terrain.height`."""
+        return self.config.terrain.height(x, y)
+
     def _module_to_world(self, module: int) -> np.ndarray:
         """Rotation {O_j} -> world of a module's base frame, with the body's commanded bend."""
         frames = M.module_base_frames(self.config, float(self._theta[M.B]), float(self._phi[M.B]))
@@ -241,7 +270,8 @@ class SimEngine(abc.ABC):
     # -- what an engine implements ------------------------------------------------
     @abc.abstractmethod
     def _reset_pose(self, q: np.ndarray, clearance_m: float) -> None:
-        """Joints at q, at rest, level, lowest point ``clearance_m`` above the floor; targets = q."""
+        """Joints at q, at rest, oriented by the terrain's tilt, ``clearance_m`` above the local ground
+        (:meth:`_start_height`); targets = q."""
 
     @abc.abstractmethod
     def _advance(self, n: int, q_block: np.ndarray | None) -> None:
@@ -274,6 +304,14 @@ class SimEngine(abc.ABC):
     @abc.abstractmethod
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         """(names, angles [rad], velocities [rad/s]) of the 40 joints, module-major."""
+
+    @abc.abstractmethod
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (L, 3) and quaternions (L, 4; x, y, z, w) of the URDF link frames in the world.
+
+        Rows in :attr:`link_names` order; a link frame is the URDF's (a disc's
+        at its proximal joint), the engine's state after the last step.
+        """
 
     @abc.abstractmethod
     def apply_tip_moment(self, module: int, moment_local, react_on_base: bool = False) -> None:

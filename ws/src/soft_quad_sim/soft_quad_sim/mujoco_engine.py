@@ -77,6 +77,8 @@ if mujoco.get_mju_user_warning() is None:
     mujoco.set_mju_user_warning(_keep_warning)
 
 _MODEL_CACHE: dict[str, mujoco.MjModel] = {}
+#: numpy's clip ufunc (np.clip adds a Python wrapper per call; the same operation)
+_clip = np._core.umath.clip if hasattr(np, "_core") else np.core.umath.clip
 
 #: joint speed limit [rad/s]: PyBullet clamps every joint velocity of a multibody at 100 rad/s
 #: (its default maxJointVelocity; measured: an over-cap tip moment spins a limb up to exactly 100),
@@ -122,6 +124,9 @@ class MuJoCoSim(SimEngine):
                                      for j in M.LIMBS])
         self._tip_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{M.MODULE_NAMES[j]}_disc{self._n - 1}")
                             for j in range(5)]
+        self._link_bodies = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, nm) for nm in self.link_names])
+        if (self._link_bodies < 0).any():
+            raise RuntimeError("a URDF link has no MJCF body of the same name")
         # module of every geom: 0..4 = FR, FL, BL, BR, B; -1 = a coupler; -2 = the floor
         self._geom_module = np.full(m.ngeom, -2, dtype=int)
         for g in range(m.ngeom):
@@ -163,10 +168,11 @@ class MuJoCoSim(SimEngine):
     def _reset_pose(self, q, clearance_m) -> None:
         m, d = self._m, self._d
         mujoco.mj_resetData(m, d)
-        d.qpos[0:7] = (0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+        x, y, z, w = self.config.terrain.tilt_quaternion()
+        d.qpos[0:7] = (0.0, 0.0, 1.0, w, x, y, z)
         d.qpos[self._qadr] = q
         mujoco.mj_kinematics(m, d)
-        d.qpos[2] = 1.0 - self._lowest_point_z() + clearance_m
+        d.qpos[2] = self._start_height(self._geom_aabbs(), 1.0, clearance_m)
         if self._position_mode:
             self._applied[:] = q[self._to_tree]
         else:
@@ -178,16 +184,19 @@ class MuJoCoSim(SimEngine):
         mujoco.mj_forward(m, d)
         d.warning.number[:] = 0
 
-    def _lowest_point_z(self) -> float:
+    def _geom_aabbs(self) -> list:
+        """World bounding boxes (lo, hi) of the robot's colliding geoms (spheres and boxes)."""
         m, d = self._m, self._d
-        lo = math.inf
+        out = []
         for g in self._collision_geoms:
             size = m.geom_size[g]
+            c = d.geom_xpos[g]
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
-                lo = min(lo, d.geom_xpos[g, 2] - size[0])
+                half = np.full(3, size[0])
             else:   # box: half sizes along the geom axes
-                lo = min(lo, d.geom_xpos[g, 2] - float(np.abs(d.geom_xmat[g].reshape(3, 3)[2, :]) @ size))
-        return lo
+                half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ size
+            out.append((c - half, c + half))
+        return out
 
     def _advance(self, n: int, q_block) -> None:
         if self._position_mode:
@@ -209,27 +218,30 @@ class MuJoCoSim(SimEngine):
         a = self._lag_alpha
         drive, q, v, tmp, applied = self._drive_vel, self._q_tree, self._v_tree, self._tmp, self._applied
         pg, vg, vmax = self._pgain, self._vgain, MAX_JOINT_VELOCITY_RADPS
-        minimum, maximum = np.minimum, np.maximum
+        subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip
         rows = None if q_block is None else q_block[:, self._to_tree]
         held = self._cmd[self._to_tree]
+        lag = a < 1.0
+        u = held
         for i in range(n):
-            u = held if rows is None else rows[i]
-            if a < 1.0:
+            if rows is not None:
+                u = rows[i]
+            if lag:
                 applied += a * (u - applied)
+                subtract(applied, q, out=drive)
             else:
-                applied[:] = u
-            np.subtract(applied, q, out=drive)
-            drive *= pg
+                subtract(u, q, out=drive)
+            multiply(drive, pg, out=drive)
             if vg != 0.0:
-                np.multiply(v, vg, out=tmp)
-                drive += tmp
-            minimum(drive, vmax, out=drive)
-            maximum(drive, -vmax, out=drive)
+                multiply(v, vg, out=tmp)
+                add(drive, tmp, out=drive)
+            clip(drive, -vmax, vmax, out=drive)
             step(m, d)
-            minimum(v, vmax, out=v)
-            maximum(v, -vmax, out=v)
+            clip(v, -vmax, vmax, out=v)
             if self._xfrc_set:
                 self._clear_xfrc()
+        if not lag and n > 0:
+            applied[:] = u          # the targets in force (a lag would start from them)
 
     def _advance_actuators(self, n: int, q_block) -> None:
         """Spring mode: the targets into ``data.ctrl`` (the lag is the actuators' filter), one mj_step each."""
@@ -242,8 +254,7 @@ class MuJoCoSim(SimEngine):
             if q_block is not None:
                 ctrl[:] = q_block[i]
             step(m, d)
-            np.minimum(v, vmax, out=v)
-            np.maximum(v, -vmax, out=v)
+            _clip(v, -vmax, vmax, out=v)
             if self._xfrc_set:
                 self._clear_xfrc()
 
@@ -283,6 +294,12 @@ class MuJoCoSim(SimEngine):
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         d = self._d
         return list(self._joint_names), d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy()
+
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self._d
+        self._kinematics()
+        b = self._link_bodies
+        return d.xpos[b].copy(), d.xquat[b][:, [1, 2, 3, 0]]
 
     def _contacts(self) -> list[tuple[int, int]]:
         """(contact index, module) of every current contact of a robot geom with the floor (module: see __init__)."""

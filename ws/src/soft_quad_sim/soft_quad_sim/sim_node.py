@@ -3,6 +3,10 @@
 Engine: parameter ``engine`` (``pybullet``, the paper's, or ``mujoco``, the
 same robot several times faster; '' = the config file's ``engine``, default
 pybullet). Both publish the same topics with the same frames and joint names.
+Ground: parameter ``terrain``, a spec string (``slope:0.17``, ``rough:0.01``,
+:func:`soft_quad_sim.terrain.parse_spec`; '' = the config file's ``terrain``,
+default flat). Odometry stays in the world-fixed ``odom`` frame (z up), so on
+a slope its pose climbs and pitches with the robot.
 
 Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 (rosgraph_msgs/Clock) whenever sim time crosses a multiple of
@@ -10,7 +14,20 @@ Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 every physics step) and whenever the sim waits for a command, and every
 ``state_every_n_steps`` steps ``odom`` (nav_msgs/Odometry, odom -> base_link,
 REP-105; twist in base_link), ``joint_states`` (sensor_msgs/JointState) and
-``foot_contacts`` (soft_quad_msgs/FootContacts). Node-private service
+``foot_contacts`` (soft_quad_msgs/FootContacts).
+
+Robot model for RViz and Foxglove: ``robot_description`` (std_msgs/String,
+reliable, transient-local, depth 1, as robot_state_publisher offers it), the
+URDF the engine was built from (:func:`soft_quad_sim.model.build_urdf`),
+published once at start-up; ``/tf`` (tf2_msgs/TFMessage) with ``odom ->
+base_link`` and every other URDF link in its URDF parent's frame, at the
+state's stamps whenever sim time crosses a multiple of ``tf_period_s``
+(default 1/30 s: 30 Hz of sim time, every second odom message; 0 = off).
+The link poses are the engine's own (``SimEngine.link_poses``), one call and
+a few numpy operations per message, serialised into a pre-built CDR
+template (:class:`soft_quad_core.tfmsg.TfMessageTemplate`).
+
+Node-private service
 ``~/reset`` (std_srvs/Trigger; ``/sim/reset`` for the default node name, like
 energy_monitor's ``energy_monitor/reset``) puts the robot back into its start pose; the clock keeps
 running forward (other nodes on use_sim_time never see time jump back).
@@ -63,11 +80,14 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from soft_quad_core.frames import parent_indices, relative_to_parents
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import EventTrace
 from soft_quad_msgs.msg import FootContacts, LimbCurves
@@ -75,6 +95,12 @@ from soft_quad_msgs.msg import FootContacts, LimbCurves
 from .config import SimConfig
 from .engine import SimError, make_engine, quat_to_matrix, validate_curves
 from .lockstep import CommandSchedule, Pacer, SimProfile
+from .model import build_urdf
+from .terrain import parse_spec
+
+#: QoS of robot_description: what robot_state_publisher offers (a late subscriber still gets it)
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _stamp(t: float):
@@ -96,6 +122,9 @@ class SimNode(Node):
                 read_only=True, choices=("", "pybullet", "mujoco"))
         declare(self, "gui", False, "the engine's GUI (PyBullet GUI, MuJoCo viewer; needs a display)", read_only=True)
         declare(self, "config_file", "", "SimConfig YAML ('' = Table II defaults)", read_only=True)
+        declare(self, "terrain", "", "the ground as a spec KIND[:VALUE][,key=value...]: flat | slope:0.17 | "
+                "clutter:0.02 | rough:0.01,seed=3 (soft_quad_sim.terrain); '' = the config file's (default flat)",
+                read_only=True)
         declare(self, "time_step_s", 1.0 / 240.0, "physics time step [s]", 1e-4, 0.02)
         declare(self, "state_every_n_steps", 4, "publish odom/joint_states/foot_contacts every n steps", 1, 1000)
         declare(self, "actuator_lag_s", 0.0, "first-order actuator lag [s]; 0 = off", 0.0, 10.0)
@@ -124,6 +153,9 @@ class SimNode(Node):
                 "sim time however fast the run was; 0 = run on [s]", 0.0, 1e9, read_only=True)
         declare(self, "trace_path", "", "write a CSV of every /clock, command and wait with its CLOCK_MONOTONIC "
                 "time here at exit ('' = off; benchmarks/graph_speed.py)", read_only=True)
+        declare(self, "tf_period_s", 1.0 / 30.0,
+                "publish /tf (odom -> base_link and every link) when sim time crosses a multiple of this, "
+                "with the state messages of that step [s]; 0 = no /tf", 0.0, 10.0, read_only=True)
         declare(self, "record_path", "", "write a video/GIF of the run here ('' = off)", read_only=True)
         declare(self, "record_fps", 15.0, "video frames per simulated second", 1.0, 60.0)
         declare(self, "record_width", 320, "video width [px]", 16, 1920)
@@ -140,6 +172,9 @@ class SimNode(Node):
             engine = str(gp("engine").value)
             if engine:
                 cfg.engine = engine
+            terrain = str(gp("terrain").value).strip()
+            if terrain:
+                cfg.terrain = parse_spec(terrain)
             cfg.validate()
         except Exception as e:
             raise ValueError(f"bad configuration: {e}") from None
@@ -182,6 +217,20 @@ class SimNode(Node):
         self._fc_msg = FootContacts()
         self._fc_msg.header.frame_id = "base_link"
         self._sub_curves = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000)
+        self.pub_description = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
+        self.pub_description.publish(String(data=build_urdf(cfg)))
+        self.tf_period_s = float(gp("tf_period_s").value)
+        self._tf_index = 0           # the first /tf at t = tf_period_s
+        self.pub_tf = None
+        if self.tf_period_s > 0:
+            from tf2_msgs.msg import TFMessage
+
+            from soft_quad_core.tfmsg import TfMessageTemplate
+            self.pub_tf = self.create_publisher(TFMessage, "/tf", 100)
+            names = self.sim.link_names
+            parents = self.sim.link_parents
+            self._tf_parent_idx = parent_indices(names, parents)
+            self._tf_template = TfMessageTemplate(["odom"] + parents[1:], names)
         self.create_service(Trigger, "~/reset", self._on_reset)
 
         self.writer = None
@@ -201,7 +250,8 @@ class SimNode(Node):
         self.timer = None
         self._make_timer()
         self.get_logger().info(
-            f"sim ready: {cfg.engine}, {cfg.control_mode} mode, dt = {cfg.time_step_s:.5f} s, "
+            f"sim ready: {cfg.engine}, {cfg.control_mode} mode, terrain {cfg.terrain.spec()}, "
+            f"dt = {cfg.time_step_s:.5f} s, "
             f"real_time_factor = {self.rtf:g}{', GUI' if self.sim.gui else ''}")
 
     # -- parameters / inputs -------------------------------------------------
@@ -468,6 +518,22 @@ class SimNode(Node):
         fc.in_contact = [bool(x) for x in c]
         fc.normal_force = _f64(f)
         self.pub_fc.publish(fc)
+        if self.pub_tf is not None:
+            k = math.floor(self.sim_time / self.tf_period_s + 1e-6)
+            if k > self._tf_index:
+                self._tf_index = k
+                self._publish_tf()
+
+    def _publish_tf(self) -> None:
+        """odom -> base_link and every link in its parent's frame, stamped with this step's sim time."""
+        pos, quat = self.sim.link_poses()
+        rel_p, rel_q = relative_to_parents(pos, quat, self._tf_parent_idx)
+        try:
+            raw = self._tf_template.serialize(int(round(self.sim_time * 1e9)), rel_p, rel_q)
+        except ValueError as e:
+            self._warn_throttled(f"/tf not published: {e}")
+            return
+        self.pub_tf.publish(raw)
 
     # -- recording -----------------------------------------------------------
     def _open_writer(self):

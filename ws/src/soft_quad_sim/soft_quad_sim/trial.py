@@ -14,7 +14,9 @@ would be commanded as a jump within one 4 ms step). The joint targets are
 commanded at every physics step.
 All metrics below refer to the gait phase only (t = 0 .. duration_s after
 settling). Samples are taken every ``sample_steps`` steps, the step count
-closest to 20 ms (5 steps = 20.8 ms at the default 1/240 s), and at the end.
+closest to 1/60 s (4 steps at the default 1/240 s: 60 Hz, the sim node's
+odometry rate, so that the 1/60 s window of the peak measures is resolved),
+and at the end.
 Every sample is kept in ``TrialResult.trajectory`` (:class:`Trajectory`).
 
 Steps of :func:`run_trial`: :func:`plan_trial` (gait and command table),
@@ -38,12 +40,22 @@ Metric definitions (documented choices):
   v ~ 0.38 m/s (0.378/0.4^2 = 2.36), i.e. |yaw rate| / |lambda| in
   rad m^-1 s^-1 (the paper's "rad/ms" read as rad/(m*s)). NaN for a
   straight gait (lambda = 0).
-* ``roll_max_rad`` / ``pitch_max_rad``: largest |roll| / |pitch| of base_link.
-  ``min_body_height_m``: lowest coupler-centre height.
-* ``fell``: |roll| or |pitch| above ``SimConfig.fall_tilt_rad`` (60 deg), or a
-  coupler centre below ``SimConfig.fall_height_m`` (default: the body height
-  h = 4 cm, i.e. the body is within 2 cm of the floor: it lies on its belly).
+* ``roll_max_rad`` / ``pitch_max_rad``: largest |roll| / |pitch| of base_link
+  relative to the ground plane (``SimConfig.terrain``: the incline of a
+  slope, level for every other kind). ``min_body_height_m``: lowest
+  coupler-centre height above the ground under it (``Terrain.height``).
+* ``fell``: that |roll| or |pitch| above ``SimConfig.fall_tilt_rad`` (60 deg), or a
+  coupler centre below ``SimConfig.fall_height_m`` above the ground (default: the body height
+  h = 4 cm, i.e. the body is within 2 cm of the ground: it lies on its belly).
+  A crawl (``gait = "crawl"``) rests its body on the floor while its limbs
+  swing, by design (``soft_quad_gait.gaits``, item 5: the crawl posture), so
+  for a crawl only the tilt criterion applies.
   ``fell_time_s`` is the gait time of the first such sample.
+* ``slope_progress_m``: displacement of the body centre up the ground
+  plane (``soft_quad_core.measures.slope_progress``; on a slope the distance
+  along the incline, elsewhere the horizontal displacement towards the
+  terrain's ``uphill_rad``); ``slope_speed_mps`` = that / duration;
+  ``height_gained_m``: the body centre's change of height.
 * ``slip_m``: total horizontal sliding of the heels on the floor: for every
   limb and every pair of consecutive samples in which that limb's heel
   touches the floor, the horizontal displacement of the heel point (tip of
@@ -56,6 +68,25 @@ Metric definitions (documented choices):
   time of each sample (the input of ``soft_quad_core.measures`` for any part
   of the run); all of them are taken from ``trajectory``.
 
+Run measures (``soft_quad_core.measures.measure_run`` of the body centre over
+the whole gait phase, lambda = the gait's ``turn_radius_m``): every field of
+``RunMeasures`` reads as a ``TrialResult`` attribute of the same name and is a
+key of ``to_dict()``, prefixed ``m_`` where the name clashes with a field of
+the trial (``m_duration_s``); ``notes`` become ``measure_notes``: ``peak_speed_mps``
+(1/30 s window), ``peak_speed_60hz_mps``, ``net_speed_mps`` (along the initial
+heading), ``path_length_speed_mps``, ``mean_yaw_rate_radps``,
+``peak_yaw_rate_radps``, ``turn_radius_achieved_m``,
+``peak_angular_speed_per_turn_radius`` and the rest. ``mean_speed_mps`` above
+is none of them: it is the velocity along the heading (a turn's arc speed).
+
+Gait class (``soft_quad_core.gait_class``): the support quantities of
+``support_measures`` (``SUPPORT_KEYS``, fields of the same names) from the
+foot and body contacts after the start blend, the heel slip scaled to that
+part and divided by the ground spread s = 2 rho sin(pi D) (eq. 17), and
+``gait_class`` / ``gait_class_reasons``: ``classify`` with its default
+thresholds. A sweep keeps the quantities, so it can classify again with
+other thresholds.
+
 Outcomes: "ok"; "fell" (and, with ``stop_on_fall``, the trial stops there);
 "ik_failed" (the gait library raised GaitError caused by an unreachable
 heel); "invalid" (any other rejected parameter); "unstable" (NaN or an
@@ -63,6 +94,7 @@ explosion: speed above 20 m/s or the body more than 2 m up).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -72,19 +104,32 @@ import numpy as np
 
 from soft_quad_core.checks import is_finite_number as _finite
 from soft_quad_core.curves import blend_from_pose
+from soft_quad_core.measures import slope_progress
 from soft_quad_gait.gaits import Gait, GaitError
 from soft_quad_gait.kinematics import UnreachableError
 
 from . import model as M
 from .config import SimConfig
 from .engine import SimEngine, SimError, make_engine
+from .terrain import as_terrain
 
 SETTLE_S = 1.0
 START_BLEND_S = 0.5
-SAMPLE_PERIOD_S = 0.02
+SAMPLE_PERIOD_S = 1.0 / 60.0
 #: explosion criteria of the "unstable" outcome
 MAX_SPEED_MPS = 20.0
 MAX_HEIGHT_M = 2.0
+
+
+def _measure_names() -> frozenset:
+    from dataclasses import fields as _fields
+
+    from soft_quad_core.gait_class import SUPPORT_KEYS
+    from soft_quad_core.measures import RunMeasures
+    return frozenset([f.name for f in _fields(RunMeasures) if f.name != "notes"] + list(SUPPORT_KEYS))
+
+
+_MEASURE_NAMES = _measure_names()
 
 
 @dataclass
@@ -144,11 +189,44 @@ class TrialResult:
     yaw_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     base_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    slope_progress_m: float = float("nan")
+    slope_speed_mps: float = float("nan")
+    height_gained_m: float = float("nan")
+    terrain: str = "flat"
     message: str = ""
     sample_period_s: float = 0.0
     duty_factor_measured: list = field(default_factory=list)
     engine: str = ""
+    measures: dict = field(default_factory=dict)     # soft_quad_core.measures.RunMeasures.to_dict()
+    support: dict = field(default_factory=dict)      # soft_quad_core.gait_class.support_measures
+    gait_class: str = ""
+    gait_class_reasons: str = ""
     trajectory: Trajectory = field(default_factory=Trajectory.empty)
+
+    def __getattr__(self, name):
+        # the run measures and support quantities read as fields (module docstring)
+        d = self.__dict__
+        for src in ("measures", "support"):
+            if name in d.get(src, {}):
+                v = d[src][name]
+                return float("nan") if v is None else v
+        if name in _MEASURE_NAMES:
+            return float("nan")     # not measured (the trial did not run)
+        raise AttributeError(name)
+
+    def measure(self, point: str = "centre", window_s: float | None = None):
+        """``soft_quad_core.measures.RunMeasures`` of the gait phase at ``point``: "centre" (the body
+        centre, what ``measures`` holds) or "base_link" (the front coupler: what the sim node's
+        odometry, and so a bag, gives). Raises MeasureError when the trial has no samples."""
+        from soft_quad_core import measures as _m
+
+        if point not in ("centre", "base_link"):
+            raise ValueError(f"point must be 'centre' or 'base_link', got {point!r}")
+        xy = self.path_xy if point == "centre" else self.base_xy
+        lam = float(self.params.get("turn_radius_m", 0.0) or 0.0)
+        kw = {} if window_s is None else {"window_s": window_s}
+        return _m.measure_run(self.time_s, xy[:, 0] if len(xy) else [], xy[:, 1] if len(xy) else [], self.yaw_rad,
+                              turn_radius_m=lam, yaw_unwrapped=True, **kw)
 
     def to_dict(self, include_arrays: bool = False) -> dict:
         """Plain-Python dict (NaN -> None); arrays and the trajectory only with ``include_arrays``."""
@@ -168,6 +246,15 @@ class TrialResult:
                 v = None
             if k == "duty_factor_measured" and not include_arrays:
                 continue
+            if k in ("measures", "support"):
+                for mk, mv in v.items():
+                    if mk == "notes":
+                        out["measure_notes"] = "; ".join(mv)
+                        continue
+                    if isinstance(mv, float) and not math.isfinite(mv):
+                        mv = None
+                    out[mk if mk not in self.__dict__ else "m_" + mk] = mv
+                continue
             out[k] = v
         return out
 
@@ -183,6 +270,7 @@ class TrialPlan:
     n_gait: int                  # physics steps of the gait phase
     n_settle: int                # physics steps of settling
     sample_steps: int            # physics steps between samples
+    start_blend_s: float = START_BLEND_S
 
 
 class TrialRejected(Exception):
@@ -211,6 +299,14 @@ def yaw_roll_pitch(q) -> tuple[float, float, float]:
     pitch = math.asin(s)
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return yaw, roll, pitch
+
+
+def _quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a * b of quaternions (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
 def _is_ik_error(e: BaseException) -> bool:
@@ -261,7 +357,8 @@ def plan_trial(params, duration_s: float, config: SimConfig | None, settle_s: fl
     except Exception as e:
         raise TrialRejected("invalid", f"{type(e).__name__}: {e}") from None
     return TrialPlan(cfg, gait, np.asarray(th0, float), np.asarray(ph0, float), q_cmd, n_gait,
-                     int(round(float(settle_s) / dt)), max(1, int(round(SAMPLE_PERIOD_S / dt))))
+                     int(round(float(settle_s) / dt)), max(1, int(round(SAMPLE_PERIOD_S / dt))),
+                     float(start_blend_s))
 
 
 def start_trial(plan: TrialPlan, sim_factory: Callable[[SimConfig], SimEngine] | None = None) -> SimEngine:
@@ -285,11 +382,17 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     cfg = plan.config
     dt = cfg.time_step_s
     fall_h = cfg.fall_height_m if cfg.fall_height_m > 0 else cfg.body_height_m
+    if str(getattr(plan.gait.params, "gait", "")) == "crawl":
+        fall_h = -math.inf      # a crawl rests on its belly by design: only the tilt criterion applies
     n_gait, every, q_cmd = plan.n_gait, plan.sample_steps, plan.q_cmd
     cols = {k: [] for k in ("t", "centre", "yaw", "roll", "pitch", "height", "contact", "force", "heel", "body",
                             "base")}
     outcome, msg, fell_t = "ok", "", None
     yaw_unwrapped = prev_yaw = None
+    terrain = cfg.terrain
+    level = terrain.kind == "flat"
+    # orientation relative to the ground plane: conj(tilt) * q
+    tx, ty, tz, tw = terrain.tilt_quaternion()
     k = 0
     while True:
         s = sim.sample()
@@ -303,12 +406,18 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
             outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pos[2]:.2f} m)"
             break
         yaw, roll, pitch = yaw_roll_pitch(orn)
+        if terrain.kind == "slope":
+            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), orn))
         if prev_yaw is None:
             yaw_unwrapped = yaw
         else:
             yaw_unwrapped += (yaw - prev_yaw + math.pi) % (2 * math.pi) - math.pi
         prev_yaw = yaw
-        h = min(pos[2], back[2])
+        if level:
+            h = min(pos[2], back[2])
+        else:
+            g = terrain.height(np.array([pos[0], back[0]]), np.array([pos[1], back[1]]))
+            h = min(pos[2] - g[0], back[2] - g[1])
         cols["t"].append(k * dt)
         cols["centre"].append(0.5 * (pos + back))
         cols["base"].append(np.array(pos, dtype=float))
@@ -379,12 +488,47 @@ def trial_metrics(res: TrialResult, traj: Trajectory, plan: TrialPlan) -> None:
     res.yaw_rad = traj.yaw_rad.copy()
     res.time_s = traj.time_s.copy()
     res.base_xy = traj.base_xyz[:, :2].copy()
+    t = cfg.terrain
+    res.terrain = t.spec()
+    if len(traj) > 1:
+        res.slope_progress_m, res.height_gained_m = slope_progress(
+            traj.centre_xyz, t.slope_rad if t.kind == "slope" else 0.0, t.uphill_rad)
+        res.slope_speed_mps = res.slope_progress_m / T_used
+    _measure_and_classify(res, traj, plan)
+
+
+def _measure_and_classify(res: TrialResult, traj: Trajectory, plan: TrialPlan) -> None:
+    """``res.measures``, ``res.support`` and the gait class (module docstring)."""
+    from soft_quad_core import gait_class, measures
+
+    lam = float(res.params.get("turn_radius_m", 0.0) or 0.0)
+    try:
+        res.measures = measures.measure_run(traj.time_s, traj.centre_xyz[:, 0], traj.centre_xyz[:, 1],
+                                            traj.yaw_rad, turn_radius_m=lam, yaw_unwrapped=True,
+                                            body_length_m=plan.config.body_length_m).to_dict()
+    except measures.MeasureError as e:
+        res.measures = {"notes": [f"no run measures: {e}"]}
+    p = plan.gait.params
+    rho, D, f = float(p.stride_radius_m), float(p.duty_cycle), float(p.frequency_hz)
+    skip = min(plan.start_blend_s, 0.5 * float(traj.time_s[-1]))
+    T = float(traj.time_s[-1])
+    frac = (T - skip) / T if T > 0 else 0.0
+    slip = res.slip_m * frac if math.isfinite(res.slip_m) else None
+    if f > 0 and math.isfinite(f):
+        res.support = gait_class.support_measures(traj.time_s, traj.foot_contact, traj.body_on_ground,
+                                                  frequency_hz=f, ground_spread_m=2.0 * rho * math.sin(math.pi * D),
+                                                  slip_m=slip, skip_s=skip)
+    q = {**res.measures, **res.support, "outcome": res.outcome, "fell": res.fell,
+         "roll_max_rad": res.roll_max_rad, "pitch_max_rad": res.pitch_max_rad}
+    c = gait_class.classify(q)
+    res.gait_class, res.gait_class_reasons = c.label, "; ".join(c.reasons)
 
 
 def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
               stop_on_fall: bool = True, settle_s: float = SETTLE_S,
               start_blend_s: float = START_BLEND_S,
-              sim_factory: Callable[[SimConfig], SimEngine] | None = None) -> TrialResult:
+              sim_factory: Callable[[SimConfig], SimEngine] | None = None,
+              terrain=None) -> TrialResult:
     """Run ``params`` (soft_quad_gait.gaits.GaitParams) for ``duration_s`` s; never raises for a bad gait.
 
     ``start_blend_s``: the gait's first ``start_blend_s`` seconds are cross-faded
@@ -393,11 +537,25 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
     ``sim_factory``: builds the engine from the SimConfig (default
     :func:`soft_quad_sim.engine.make_engine`, i.e. ``config.engine``), e.g. an
     engine with non-default constructor arguments for a study.
+    ``terrain``: the ground (a :class:`soft_quad_sim.terrain.Terrain`, a
+    mapping of its fields or a spec string such as ``"slope:0.17"``) in place
+    of ``config.terrain``; a bad one gives outcome "invalid".
     """
     wall0 = time.perf_counter()
+    if terrain is not None:
+        try:
+            config = dataclasses.replace(config if config is not None else SimConfig(), terrain=as_terrain(terrain))
+        except (ValueError, TypeError) as e:
+            return TrialResult(outcome="invalid", params=_params_dict(params),
+                               duration_s=float(duration_s) if _finite(duration_s) else 0.0,
+                               message=f"bad terrain: {e}", terrain=str(terrain))
     res = TrialResult(outcome="invalid", params=_params_dict(params),
                       duration_s=float(duration_s) if _finite(duration_s) else 0.0,
                       engine=str(getattr(config if config is not None else SimConfig(), "engine", "")))
+    try:
+        res.terrain = config.terrain.spec() if config is not None else "flat"
+    except Exception:
+        res.terrain = "?"
     try:
         plan = plan_trial(params, duration_s, config, settle_s, start_blend_s)
     except TrialRejected as e:
@@ -411,8 +569,8 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         res.sim_time_s = sim.time_s
     finally:
         sim.close()
-    trial_metrics(res, traj, plan)
     res.fell = fell_t is not None and res.outcome != "unstable"
     res.fell_time_s = fell_t
+    trial_metrics(res, traj, plan)
     res.wall_time_s = time.perf_counter() - wall0
     return res
