@@ -38,4 +38,6 @@ def test_main_job_energy_reproducible_at_real_time_and_fast(ros_domain, tmp_path
     runs = {f"{mode}{i}": _energy(tmp_path / f"{mode}{i}", mode == "fast")
             for mode in ("realtime", "fast") for i in range(3)}
     lo, hi = min(runs.values()), max(runs.values())
+    print(f"eq. (26) energy over {DURATION_S:g} s of sim time [J]: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in runs.items()) + f"; spread {100 * (hi - lo) / lo:.4f} %")
     assert (hi - lo) / lo < 0.01, runs
