@@ -76,12 +76,12 @@ class Terrain:
     slope_rad: float = 0.0
     uphill_rad: float = 0.0            # azimuth of the uphill direction (0 = +x)
     # clutter
-    count: int = 40
+    count: int = 60
     height_min_m: float = 0.005
     height_max_m: float = 0.02
     size_min_m: float = 0.03
     size_max_m: float = 0.10
-    area_m: float = 3.0
+    area_m: float = 2.0
     # rough
     amplitude_m: float = 0.01          # RMS height of the grid
     correlation_m: float = 0.10        # Gaussian smoothing length
