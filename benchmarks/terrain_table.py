@@ -3,7 +3,7 @@
 Prints two markdown tables (soft_quad_sim.terrain_study): the slopes 0-40 deg
 (standing with the gait off, and the best trot: verdict, speed up the incline,
 height gained, heel slip, belly contact) and the rough heightfields (RMS
-height 0-3 cm). Each case is one 10 s trial; about 3 min of CPU in all.
+height 0-8 cm). Each case is one 10 s trial; about 3 min of CPU in all.
 Run niced (it is a batch job):
 
     nice -n 19 python benchmarks/terrain_table.py [--engine mujoco] [--workers 2] [--json out.json]

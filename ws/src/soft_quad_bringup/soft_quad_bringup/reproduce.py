@@ -17,9 +17,16 @@ headless, in parallel worker processes):
   on the prototype; here the energy is the pneumatic supply model of
   ``soft_quad_pneumatics`` driven by the gait's commanded curve parameters
   (eq. 26, gauge supply pressure x flow at ANR), as mean power x the time the
-  simulated robot needs for 3.0 m at its simulated speed. The sloped and
-  irregular-terrain rows (Trotting_6, 7) need terrain the model does not
-  have and are listed as not reproduced. The energy saving is eq. (27).
+  simulated robot needs for 3.0 m at its simulated speed. The energy saving is eq. (27).
+* **Trotting_6 [SL], Trotting_7 [IR]** (Table VIII, X): the best trot on the
+  paper's 40 deg incline (Sec. V-C, Fig. 10A) and on a 5 deg one (speed: the
+  progress up the incline), and on irregular ground, a rough heightfield of
+  1 cm RMS height (correlation length 10 cm; the paper's sand, pebbles and
+  grass are not specified further); energy as above with that speed.
+* **Terrain tables**: the best trot against slope angle (0-40 deg, and the
+  robot standing with the gait off) and against roughness (0-8 cm RMS),
+  :mod:`soft_quad_sim.terrain_study` (``benchmarks/terrain_table.py`` prints
+  the same tables).
 
 ``--quick`` runs shorter trials and fewer cases (a pipeline check); its
 numbers are not for comparison, so it writes ``runs/reproduce-quick.md`` by
@@ -55,6 +62,12 @@ TABLE_VIII = [
     ("Trotting_5 [NO]", 0.7, 0.20, 2.57),
 ]
 TABLE_VIII_TERRAIN = [("Trotting_6 [SL]", 2.89), ("Trotting_7 [IR]", 2.73)]
+#: the terrain rows: (Table VIII name, our label, terrain spec, speed field of the trial); see the docstring
+TERRAIN_ROWS = [
+    ("Trotting_6 [SL]", "40 deg incline (the paper's)", f"slope:{math.radians(40.0):.6g}", "slope_speed_mps"),
+    ("Trotting_6 [SL]", "5 deg incline", f"slope:{math.radians(5.0):.6g}", "slope_speed_mps"),
+    ("Trotting_7 [IR]", "rough, 1 cm RMS", "rough:0.01,correlation_m=0.1", "mean_speed_mps"),
+]
 # Table IX: energy [kJ] of crawls over 3 m on the prototype, (f, omega_d) -> kJ
 TABLE_IX = {
     (0.50, 0.0): 3.89, (0.50, math.pi / 2): 4.40, (0.50, math.pi): 5.70,
@@ -65,18 +78,24 @@ OMEGA_LABEL = {0.0: "0", math.pi / 2: "pi/2", math.pi: "pi"}
 ENGINE_LABEL = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}
 
 
-def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, engine: str = "pybullet") -> dict:
-    """One experiment in a worker process: a trial in ``engine``, and for energy rows the supply model."""
+def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, engine: str = "pybullet",
+         terrain: str = "flat") -> dict:
+    """One experiment in a worker process: a trial in ``engine`` on ``terrain``, and for energy rows the supply
+    model; the terrain tables' cases (kind "slope" / "rough") through soft_quad_sim.terrain_study."""
     from soft_quad_gait.gaits import Gait, GaitError, GaitParams
     from soft_quad_sim.config import SimConfig
     from soft_quad_sim.trial import run_trial
 
-    params = GaitParams.from_dict(params_dict)
     t0 = time.monotonic()
-    res = run_trial(params, duration_s=duration_s, config=SimConfig(engine=engine))
+    if kind in ("slope", "rough"):
+        from soft_quad_sim import terrain_study as TS
+        case = TS.slope_case(key, engine, duration_s) if kind == "slope" else TS.rough_case(key, engine, duration_s)
+        return {"kind": kind, "key": key, "params": params_dict, "trial": case, "wall_s": time.monotonic() - t0}
+    params = GaitParams.from_dict(params_dict)
+    res = run_trial(params, duration_s=duration_s, config=SimConfig(engine=engine), terrain=terrain)
     out = {"kind": kind, "key": key, "params": params_dict, "trial": res.to_dict(),
            "wall_s": None}
-    if kind == "energy":
+    if kind in ("energy", "terrain_energy"):
         from soft_quad_pneumatics.energy import gait_energy
         try:
             gait = Gait(params)
@@ -109,16 +128,28 @@ def plan(quick: bool):
     crawl_keys = [(0.75, 0.0), (0.75, math.pi)] if quick else list(TABLE_IX)
     for f, w in crawl_keys:
         jobs.append(("energy", ("crawl", f, w), crawl_params(w, f)))
+    from soft_quad_sim import terrain_study as TS
+    for i, (_name, _label, _spec, _speed) in enumerate(TERRAIN_ROWS[1:] if quick else TERRAIN_ROWS):
+        jobs.append(("terrain_energy", i + (1 if quick else 0), best))
+    for deg in ((0.0, 40.0) if quick else TS.SLOPE_DEG):
+        jobs.append(("slope", deg, best))
+    for amp in ((0.01,) if quick else TS.ROUGH_AMPLITUDE_M):
+        jobs.append(("rough", amp, best))
     return jobs
 
 
-def _energy_3m_kj(row: dict) -> float | None:
+def job_terrain(kind: str, key) -> str:
+    """The terrain spec a job's trial runs on (the terrain tables' cases choose theirs in terrain_study)."""
+    return TERRAIN_ROWS[key][2] if kind == "terrain_energy" else "flat"
+
+
+def _energy_3m_kj(row: dict, speed_field: str = "mean_speed_mps") -> float | None:
     """Energy for the paper's fixed 3.0 m [kJ]: inflating the robot from vented,
     plus the gait's periodic mean power x the time 3.0 m take at the simulated
-    speed. None when the trial failed or the robot does not advance."""
+    speed (``speed_field`` of the trial). None when the trial failed or the robot does not advance."""
     e = row.get("energy") or {}
     p = e.get("mean_power_w")
-    v = row["trial"].get("mean_speed_mps")
+    v = row["trial"].get(speed_field)
     if p is None or v is None or not (v > 1e-3) or row["trial"].get("outcome") != "ok":
         return None
     return (e.get("fill_energy_j", 0.0) + p * FIXED_DISTANCE_M / v) / 1000.0
@@ -193,8 +224,18 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
         v = row["trial"].get("mean_speed_mps")
         L.append(f"| {name} | {f} | {d} | — | {_fmt(None if v is None else 100 * v, '.1f')} | "
                  f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
-    for name, kj in TABLE_VIII_TERRAIN:
-        L.append(f"| {name} | 0.8 | 0.2 | — | not reproduced: the model has flat ground only | | | {kj} |")
+    paper_terrain = dict(TABLE_VIII_TERRAIN)
+    terrain_e = {}
+    for i, (name, label, _spec, speed) in enumerate(TERRAIN_ROWS):
+        row = by.get(("terrain_energy", i))
+        if row is None:
+            continue
+        e = _energy_3m_kj(row, speed)
+        terrain_e[f"{name}, {label}"] = (name, e)
+        v = row["trial"].get(speed)
+        why = "" if e is not None else f" ({_terrain_failure(row['trial'], speed)})"
+        L.append(f"| {name}, {label} | 0.8 | 0.2 | — | {_fmt(None if v is None else 100 * v, '.1f')} | "
+                 f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)}{why} | {paper_terrain[name]} |")
     for (f, w), kj in TABLE_IX.items():
         row = by.get(("energy", ("crawl", f, w)))
         if row is None:
@@ -206,16 +247,24 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
                  f"{_fmt((row.get('energy') or {}).get('mean_power_w'))} | {_fmt(e)} | {kj} |")
     L += ["", "— in *ours [kJ]*: the simulated robot does not advance with that gait (mean forward speed "
           "<= 1 mm/s, or negative), so it never covers 3.0 m. Mean power is the gait's periodic power "
-          "from the supply model; the energy adds the inflation of the robot from vented.", ""]
+          "from the supply model; the energy adds the inflation of the robot from vented. The terrain rows' "
+          "speed is the progress up the incline (slopes) or along the heading (rough ground), and their "
+          "power is the flat-ground one: the supply model is driven by the commanded curves, which do not "
+          "depend on the ground, so the terrain changes the energy only through the time 3.0 m take.", ""]
     L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
           "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
     from soft_quad_pneumatics.energy import energy_saving_percent
     paper_kj = {n: k for n, _f, _d, k in TABLE_VIII}
-    for name, ke in trot_e.items():
+    paper_kj.update(paper_terrain)
+    rows_x = [(name, name, ke) for name, ke in trot_e.items()] + [(lab, n, ke) for lab, (n, ke) in terrain_e.items()]
+    for label, name, ke in rows_x:
         for (f, w), ce in crawl_e.items():
             ours = None if (ke is None or ce is None) else energy_saving_percent(ce * 1000, ke * 1000)
             paper = energy_saving_percent(TABLE_IX[(f, w)], paper_kj[name])
-            L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
+            L.append(f"| {label} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
+    if terrain_e:
+        L += ["", "The terrain trots are compared with the crawls on flat ground, as in the paper's Table X."]
+    L += terrain_tables(rows)
     L += ["", "## Where and why we differ", ""]
     from soft_quad_gait.gaits import PAPER_BEST_TROT as b
     stride_speed = 100 * 2 * b.stride_radius_m * math.sin(math.pi * b.duty_cycle) * b.frequency_hz
@@ -223,6 +272,37 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
     text = "\n".join(L) + "\n"
     path.write_text(text)
     return text
+
+
+def _terrain_failure(trial: dict, speed_field: str) -> str:
+    """Why a terrain trot covers no 3.0 m, from its measures."""
+    if trial.get("outcome") != "ok":
+        return f"{trial.get('outcome')}: {trial.get('message')}"
+    v = trial.get(speed_field)
+    return (f"slides back, {_fmt(None if v is None else 100 * v, '.1f')} cm/s, heel slip "
+            f"{_fmt(trial.get('slip_m'))} m")
+
+
+def terrain_tables(rows: list[dict]) -> list[str]:
+    """The best trot against slope angle and roughness (soft_quad_sim.terrain_study), the paper's 40 deg beside."""
+    from soft_quad_sim import terrain_study as TS
+    from soft_quad_sim.config import SimConfig
+
+    slopes = [r["trial"] for r in rows if r["kind"] == "slope"]
+    rough = [r["trial"] for r in rows if r["kind"] == "rough"]
+    L = []
+    if slopes:
+        L += ["", "## Terrain — the best trot against slope angle", "",
+              "The paper's best trot on an incline rising along its start heading "
+              "(`soft_quad_sim.terrain`, real inclined ground, mu = 0.6 x 1.08), and the robot standing in its "
+              "stance pose with the gait off. Speed: progress up the incline / time.", ""]
+        L += TS.slope_table(slopes, SimConfig().mu_effective)
+    if rough:
+        L += ["", "## Terrain — the best trot against roughness", "",
+              "The same trot on a rough heightfield (RMS height as given). Speed: mean forward speed along "
+              "the heading.", ""]
+        L += TS.rough_table(rough)
+    return L
 
 
 GAPS = [
@@ -248,8 +328,18 @@ GAPS = [
     "paper's order (its 2.14 kJ over 3 m at 39.8 cm/s is ~285 W), but our robot is several times "
     "slower, so its energy per 3 m is several times larger, and crawls that barely advance need "
     "very long; eq. (27) savings follow from those times. The regulators' own consumption, leakage and "
-    "the long supply tubes are not modelled. The sloped and irregular terrain rows are not reproduced "
-    "(flat ground only).",
+    "the long supply tubes are not modelled.",
+    "- **Terrain (Trotting_6, 7; the 40 deg claim).** The paper's prototype trotted up a 40 deg incline "
+    "(Sec. V-C). With the paper's floor friction, mu = 0.6 (+8 %: 0.648), the friction angle is "
+    "atan(0.648) = 32.9 deg: above it no contact that obeys Coulomb friction can hold a robot "
+    "that only pushes on the ground, so our model slides down a 40 deg incline even with the gait off "
+    "(the terrain table measures where it starts to). The paper does not give the incline's "
+    "friction; a mu of at least tan(40 deg) = 0.84 (a rubber heel on a rough board) would be needed. "
+    "Trotting, the heels slide a little in every stance on flat ground already (the slip column); on an "
+    "incline gravity biases that sliding downhill, so the robot climbs only gentle slopes and slides back "
+    "well below the friction angle. We do not raise mu to the paper's claim: the terrain tables show the "
+    "model as it is. Rough ground: a smooth heightfield of cm-scale RMS height, not sand, pebbles and "
+    "grass (no granular or compliant ground in either engine).",
 ]
 
 
@@ -285,7 +375,8 @@ def main(argv=None) -> int:
     rows = []
     print(f"[reproduce] {len(jobs)} runs of {duration:g} s in {args.engine} on {args.workers} worker(s)", flush=True)
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
-        futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s, args.engine) for kind, key, p in jobs]
+        futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s, args.engine, job_terrain(kind, key))
+                for kind, key, p in jobs]
         for i, fut in enumerate(futs, 1):
             row = fut.result()
             rows.append(row)

@@ -12,7 +12,7 @@ Definitions (our choices):
 * **slope cases**: ``slope:ANGLE``, uphill along the start heading (+x);
   the speed is the progress up the incline / time (``slope_speed_mps``).
 * **rough cases**: ``rough:AMPLITUDE`` (RMS height, correlation length
-  10 cm, seed 0); the speed is the mean forward speed along the heading
+  10 cm, seed 0: one ground, scaled); the speed is the mean forward speed along the heading
   (``mean_speed_mps``).
 * **standing**: the robot released in the trot's stance pose and held there
   (no gait) for 1 s of settling, then 3 s more; the slide is the body
@@ -33,7 +33,7 @@ import numpy as np
 #: slope angles of the table [deg] (the paper's prototype climbed 40 deg, Sec. V-C, Fig. 10A)
 SLOPE_DEG = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 #: RMS heights of the rough cases [m]
-ROUGH_AMPLITUDE_M = (0.0, 0.0025, 0.005, 0.01, 0.015, 0.02, 0.03)
+ROUGH_AMPLITUDE_M = (0.0, 0.005, 0.01, 0.02, 0.03, 0.04, 0.06, 0.08)
 #: correlation length of the rough cases [m]
 ROUGH_CORRELATION_M = 0.10
 #: |speed| below this is "stalls" [m/s]
@@ -155,15 +155,17 @@ def slope_table(rows: list[dict], mu_effective: float) -> list[str]:
 
 def rough_table(rows: list[dict]) -> list[str]:
     rows = sorted(rows, key=lambda r: r["amplitude_m"])
-    L = ["| RMS height [cm] | verdict | forward speed [cm/s] | heel slip [m] | belly on ground [%] | "
-         "lowest body height above ground [cm] | outcome |",
-         "|---|---|---|---|---|---|---|"]
+    L = ["| RMS height [cm] | verdict | forward speed [cm/s] | height gained [cm] | heel slip [m] | "
+         "belly on ground [%] | lowest body height above ground [cm] | outcome |",
+         "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         L.append(f"| {100 * r['amplitude_m']:g} | {verdict(r)} | {_f(r.get('speed_mps'), '.2f', 100)} | "
+                 f"{_f(r.get('height_gained_m'), '.1f', 100)} | "
                  f"{_f(r.get('slip_m'), '.2f')} | {_f(r.get('body_on_ground_share'), '.0f', 100)} | "
                  f"{_f(r.get('min_body_height_m'), '.1f', 100)} | {r.get('outcome')} |")
     stop = stops_at(rows, "amplitude_m")
-    L += ["", f"Heightfield: correlation length {100 * ROUGH_CORRELATION_M:g} cm, grid 2 cm, seed 0. The best trot "
+    L += ["", f"Heightfield: correlation length {100 * ROUGH_CORRELATION_M:g} cm, grid 2 cm, one ground (seed 0) "
+          "scaled to each amplitude, so the speeds also carry the slopes of that one ground. The best trot "
           + (f"stops trotting at {100 * stop:g} cm RMS." if stop is not None
              else f"trots at every amplitude measured (up to {100 * rows[-1]['amplitude_m']:g} cm RMS).")]
     return L
@@ -173,6 +175,7 @@ def render_gif(spec: str, path, engine: str = "pybullet", duration_s: float = 6.
                width: int = 240, height: int = 180) -> int:
     """A headless GIF of the best trot on ``spec`` (the trial protocol: settle 1 s, blend 0.5 s); returns frames."""
     import imageio.v2 as imageio
+
     from soft_quad_gait.gaits import PAPER_BEST_TROT
 
     from .config import SimConfig
