@@ -218,3 +218,20 @@ def test_best_trot_on_gentle_slopes_pybullet():
     for r, deg in ((r5, 5), (r10, 10)):
         assert r.height_gained_m == pytest.approx(r.slope_progress_m * math.sin(math.radians(deg)), abs=0.03)
         assert r.pitch_max_rad < math.radians(30)     # pitch relative to the incline
+
+
+def test_terrain_study_verdicts_and_headless_gif(tmp_path):
+    from soft_quad_sim import terrain_study as TS
+    assert TS.verdict({"outcome": "ok", "kind": "slope", "slope_deg": 5.0, "speed_mps": 0.02}) == "climbs"
+    assert TS.verdict({"outcome": "ok", "kind": "slope", "slope_deg": 10.0, "speed_mps": -0.01}) == "slides back"
+    assert TS.verdict({"outcome": "ok", "kind": "rough", "speed_mps": 0.001}) == "stalls"
+    assert TS.verdict({"outcome": "fell", "kind": "rough", "speed_mps": 0.05}) == "fell"
+    rows = [{"slope_deg": d, "outcome": "ok", "kind": "slope", "speed_mps": v} for d, v in ((0, .06), (5, .02),
+                                                                                           (10, -.01))]
+    assert TS.stops_at(rows, "slope_deg") == 10
+    assert any("stops climbing at 10" in line for line in TS.slope_table(rows, 0.648))
+    gif = tmp_path / "rough.gif"
+    assert TS.render_gif("rough:0.01", gif, duration_s=0.3, fps=10, width=64, height=48) == 3
+    import imageio.v2 as imageio
+    frames = imageio.mimread(gif)
+    assert len(frames) == 3 and frames[0].shape[:2] == (48, 64)

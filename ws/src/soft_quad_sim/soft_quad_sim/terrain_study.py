@@ -165,7 +165,9 @@ def rough_table(rows: list[dict]) -> list[str]:
                  f"{_f(r.get('min_body_height_m'), '.1f', 100)} | {r.get('outcome')} |")
     stop = stops_at(rows, "amplitude_m")
     L += ["", f"Heightfield: correlation length {100 * ROUGH_CORRELATION_M:g} cm, grid 2 cm, one ground (seed 0) "
-          "scaled to each amplitude, so the speeds also carry the slopes of that one ground. The best trot "
+          "scaled to each amplitude, so the speeds also carry the slopes of that one ground. *fell* is the "
+          "trial's criterion: a tilt above 60 deg from the ground plane, or a coupler centre less than the body "
+          "height (4 cm) above the ground under it (the belly column says whether the body touched). The best trot "
           + (f"stops trotting at {100 * stop:g} cm RMS." if stop is not None
              else f"trots at every amplitude measured (up to {100 * rows[-1]['amplitude_m']:g} cm RMS).")]
     return L
