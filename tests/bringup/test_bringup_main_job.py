@@ -256,6 +256,11 @@ def test_run_sh_rejects_bad_options(tmp_path):
         (["--profile", "trot", "--turn-radius-cm", "30"], "--turn-radius-cm does not apply to --profile trot"),
         (["--omega-d", "1.0"], "--omega-d does not apply to --profile trot"),
         (["--profile", "crawl", "--turn-radius-cm", "30"], "does not apply to --profile crawl"),
+        # the ground, checked before any node starts
+        (["--terrain", "slope:1.2"], "--terrain: terrain spec 'slope:1.2': terrain slope_rad must be in"),
+        (["--terrain", "rough:nan"], "amplitude_m = nan is not finite"),
+        (["--terrain", "rough:-0.01"], "amplitude_m must be >= 0"),
+        (["--terrain", "hill"], "kind must be one of"),
     ]
     for args, msg in cases:
         p = subprocess.run(["bash", str(RUN), *args, "--out", str(tmp_path / "x")],

@@ -160,9 +160,13 @@ def test_engine_builds_the_configured_ground(engine, spec):
         assert np.all(clear > 0.0) and np.min(clear) < 0.03
         sim.step(240)
         contact, force = sim.foot_contacts()
-        # standing on its limbs (on rough ground a limb may hang over a dip)
-        assert contact.sum() >= (3 if cfg.terrain.kind == "rough" else 4) and np.all(force[contact] > 0)
-        assert not sim.body_contact()
+        # contacts with the terrain's bodies are reported; on even ground it stands on its four limbs
+        # (on rough ground or among boxes a limb may hang over a dip or off a box edge)
+        assert np.all(force[contact] > 0) and np.all(np.isfinite(force))
+        if cfg.terrain.kind in ("flat", "slope"):
+            assert contact.all() and not sim.body_contact()
+        else:
+            assert contact.sum() >= 2
 
 
 def test_start_pose_on_a_box_under_the_robot(engine):

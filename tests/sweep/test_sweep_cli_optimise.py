@@ -23,6 +23,8 @@ from sweep_helpers import env, sweep_cmd  # noqa: E402
     (["run", "-o", "x.csv", "-j", "0"], "must be >= 1"),
     (["run", "-o", "x.csv", "--grid", "missing.yaml"], "cannot read grid file"),
     (["run", "-o", "x.csv", "--k", "0.5", "--k-minus-d", "0.3"], "either k or k_minus_d"),
+    (["run", "-o", "x.csv", "--terrain", "slope:1.2"], "0-60 deg"),
+    (["run", "-o", "x.csv", "--terrain", "rough:-0.01"], "amplitude_m must be >= 0"),
     (["report", "missing.csv"], "no result rows"),
     (["optimise", "--bound", "rho=0.1:0.05"], "must be below"),
     (["optimise", "--bound", "rho=a:b"], "not a number"),

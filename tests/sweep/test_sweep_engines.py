@@ -63,3 +63,19 @@ def test_engine_and_confirm_arguments_checked(tmp_path):
                            capture_output=True, text=True, env=env(), timeout=60)
         assert p.returncode == 2, (bad, p.stdout, p.stderr)
         assert not (tmp_path / "x.csv").exists()
+
+
+def test_sweep_settings_with_terrain_keep_flat_hashes():
+    """--terrain puts the ground into the settings (and so into every key); flat ground keeps the hashes
+    of settings without terrain."""
+    from soft_quad_sim.config import SimConfig
+    from soft_quad_sweep.cli import settings_with_terrain
+    from soft_quad_sweep.evaluate import settings_for_key
+    from soft_quad_sweep.storage import settings_hash
+
+    base = {"duration_s": 3.0, "stop_on_fall": True, "settle_s": None, "sim_config": None}
+    rough = settings_with_terrain(base, "rough:0.01,seed=3")
+    assert SimConfig.from_dict(rough["sim_config"]).terrain.seed == 3
+    flat = settings_with_terrain(base, "flat")
+    assert settings_hash(settings_for_key(flat)) == settings_hash(settings_for_key(base))
+    assert settings_hash(settings_for_key(rough)) != settings_hash(settings_for_key(base))

@@ -308,11 +308,15 @@ def summarize(path, *, namespace: str = '/', time_source: str = 'header',
             motion['point'] = 'base_link (odom)'
             z = np.array([m.pose.pose.position.z for _, _, m in od])
             ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
-            if ok.any():   # 3-D ends of the run: progress up a slope and height gained (measures.slope_progress)
-                i0, i1 = np.flatnonzero(ok)[[0, -1]]
-                motion['start_xyz_m'] = [float(x[i0]), float(y[i0]), float(z[i0])]
-                motion['end_xyz_m'] = [float(x[i1]), float(y[i1]), float(z[i1])]
-                motion['height_gained_m'] = float(z[i1] - z[i0])
+            if ok.any():
+                # 3-D ends of the run (progress up a slope, height gained: measures.slope_progress): the mean
+                # base_link position over the first and the last second, so that the gait's bobbing (several
+                # cm at base_link) averages out
+                tt, p3 = t[ok], np.column_stack([x, y, z])[ok]
+                first, last = p3[tt <= tt[0] + 1.0].mean(axis=0), p3[tt >= tt[-1] - 1.0].mean(axis=0)
+                motion['start_xyz_m'] = [float(v) for v in first]
+                motion['end_xyz_m'] = [float(v) for v in last]
+                motion['height_gained_m'] = float(last[2] - first[2])
             motion['turn_direction'] = ('straight' if rm.turn_radius_achieved_m is None else
                                         'left' if rm.yaw_change_rad > 0 else 'right')
             out['warnings'] += [f'motion: {n}' for n in rm.notes]

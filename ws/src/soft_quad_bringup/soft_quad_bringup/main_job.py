@@ -259,7 +259,8 @@ def _num(d: dict, *path, default=float("nan")) -> float:
 
 def terrain_summary(summary: dict, spec: str) -> dict:
     """The ground of the run and base_link's progress over it: up the incline and height gained
-    (``soft_quad_core.measures.slope_progress`` of the odom's first and last positions)."""
+    (``soft_quad_core.measures.slope_progress`` between the mean odom positions of the first and the
+    last second; the speed divides by the time between those windows' centres)."""
     from soft_quad_core.measures import slope_progress
     from soft_quad_sim.terrain import parse_spec
 
@@ -269,7 +270,7 @@ def terrain_summary(summary: dict, spec: str) -> dict:
     m = summary.get("motion") or {}
     if m.get("start_xyz_m") and m.get("end_xyz_m"):
         prog, dz = slope_progress([m["start_xyz_m"], m["end_xyz_m"]], out["slope_rad"], t.uphill_rad)
-        T = m.get("duration_s") or 0.0
+        T = (m.get("duration_s") or 0.0) - 1.0
         out.update(slope_progress_m=prog, height_gained_m=dz, slope_speed_mps=prog / T if T > 0 else None)
     return out
 
