@@ -29,9 +29,17 @@ put beside the paper's figure that is the same measure:
   supply model of ``soft_quad_pneumatics`` driven by the gait's commanded
   curve parameters (eq. 26, gauge supply pressure x flow at ANR): the energy
   to inflate the robot plus the gait's periodic mean power x that time. The
-  sloped and irregular-terrain rows (Trotting_6, 7) need terrain the model
-  does not have and are listed as not reproduced. The energy saving is
-  eq. (27).
+  energy saving is eq. (27).
+* **Trotting_6 [SL], Trotting_7 [IR]** (Tables VIII, X): the best trot on the
+  paper's 40 deg incline (Sec. V-C, Fig. 10A) and on a 5 deg one, run until
+  it has covered 3.0 m up the incline, and on irregular ground, a rough
+  heightfield of 1 cm RMS height (correlation length 10 cm; the paper's sand,
+  pebbles and grass are not specified further), 3.0 m along its heading;
+  energy as above over that time.
+* **Terrain tables**: the best trot against slope angle (0-40 deg, and the
+  robot standing with the gait off) and against roughness (0-8 cm RMS),
+  :mod:`soft_quad_sim.terrain_study` (``benchmarks/terrain_table.py`` prints
+  the same tables).
 
 ``--quick`` runs shorter trials and fewer cases (a pipeline check); its
 numbers are not for comparison, so it writes ``runs/reproduce-quick.md`` by
@@ -67,6 +75,12 @@ TABLE_VIII = [
     ("Trotting_5 [NO]", 0.7, 0.20, 2.57),
 ]
 TABLE_VIII_TERRAIN = [("Trotting_6 [SL]", 2.89), ("Trotting_7 [IR]", 2.73)]
+#: the terrain rows: (Table VIII name, our label, terrain spec); see the module docstring
+TERRAIN_ROWS = [
+    ("Trotting_6 [SL]", "40 deg incline (the paper's)", f"slope:{math.radians(40.0):.6g}"),
+    ("Trotting_6 [SL]", "5 deg incline", f"slope:{math.radians(5.0):.6g}"),
+    ("Trotting_7 [IR]", "rough, 1 cm RMS", "rough:0.01,correlation_m=0.1"),
+]
 # Table IX: energy [kJ] of crawls over 3 m on the prototype, (f, omega_d) -> kJ
 TABLE_IX = {
     (0.50, 0.0): 3.89, (0.50, math.pi / 2): 4.40, (0.50, math.pi): 5.70,
@@ -97,19 +111,25 @@ def time_to_distance(time_s, xy, yaw0: float, distance_m: float):
 
 
 def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, engine: str = "pybullet",
-         distance_m: float = 0.0, max_distance_time_s: float = 0.0) -> dict:
-    """One experiment in a worker process: a trial in ``engine``; for energy rows the supply model and,
-    with ``distance_m`` > 0, a run until the body centre has covered it (at most ``max_distance_time_s``)."""
+         distance_m: float = 0.0, max_distance_time_s: float = 0.0, terrain: str = "flat") -> dict:
+    """One experiment in a worker process: a trial in ``engine`` on ``terrain``; for energy rows the supply
+    model and, with ``distance_m`` > 0, a run until the body centre has covered it (at most
+    ``max_distance_time_s``); the terrain tables' cases (kind "slope" / "rough") through
+    soft_quad_sim.terrain_study."""
     from soft_quad_gait.gaits import Gait, GaitError, GaitParams
     from soft_quad_sim.config import SimConfig
     from soft_quad_sim.trial import run_trial
 
-    params = GaitParams.from_dict(params_dict)
     t0 = time.monotonic()
-    res = run_trial(params, duration_s=duration_s, config=SimConfig(engine=engine))
+    if kind in ("slope", "rough"):
+        from soft_quad_sim import terrain_study as TS
+        case = TS.slope_case(key, engine, duration_s) if kind == "slope" else TS.rough_case(key, engine, duration_s)
+        return {"kind": kind, "key": key, "params": params_dict, "trial": case, "wall_s": time.monotonic() - t0}
+    params = GaitParams.from_dict(params_dict)
+    res = run_trial(params, duration_s=duration_s, config=SimConfig(engine=engine), terrain=terrain)
     out = {"kind": kind, "key": key, "params": params_dict, "trial": res.to_dict(),
            "wall_s": None}
-    if kind == "energy":
+    if kind in ("energy", "terrain_energy"):
         from soft_quad_pneumatics.energy import gait_energy
         try:
             gait = Gait(params)
@@ -121,17 +141,23 @@ def _job(kind: str, key, params_dict: dict, duration_s: float, energy_s: float, 
         except GaitError as err:
             out["energy"] = {"error": str(err)}
         if distance_m > 0:
-            out["distance"] = _cover(params, res, distance_m, max_distance_time_s, engine)
+            out["distance"] = _cover(params, res, distance_m, max_distance_time_s, engine, terrain)
     out["wall_s"] = time.monotonic() - t0
     return out
 
 
-def _cover(params, res, distance_m: float, max_time_s: float, engine: str) -> dict:
-    """Run the gait until its body centre covers ``distance_m`` along the initial heading (module docstring)."""
+def _cover(params, res, distance_m: float, max_time_s: float, engine: str, terrain: str = "flat") -> dict:
+    """Run the gait until its body centre covers ``distance_m`` along the initial heading (module docstring);
+    on a slope ``distance_m`` up the incline, i.e. distance_m x cos(slope) horizontally."""
     from soft_quad_sim.config import SimConfig
+    from soft_quad_sim.terrain import parse_spec
     from soft_quad_sim.trial import run_trial
 
-    out = {"distance_m": distance_m, "max_time_s": max_time_s, "time_s": None, "covered_m": None,
+    t = parse_spec(terrain)
+    along_m = distance_m
+    if t.kind == "slope":
+        distance_m = distance_m * math.cos(t.slope_rad)
+    out = {"distance_m": along_m, "max_time_s": max_time_s, "time_s": None, "covered_m": None,
            "run_s": None, "outcome": res.outcome}
     if res.outcome != "ok" or len(res.time_s) < 2:
         out["why"] = f"the {res.duration_s:g} s trial ended {res.outcome}"
@@ -141,13 +167,13 @@ def _cover(params, res, distance_m: float, max_time_s: float, engine: str) -> di
     v = res.net_speed_mps
     if t_hit is None and v > 0:
         run_s = min(max_time_s, 1.3 * distance_m / v + 2.0)
-        long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine))
+        long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine), terrain=terrain)
         out["outcome"] = long.outcome
         if long.outcome == "ok" or len(long.time_s) > 1:
             t_hit, covered = time_to_distance(long.time_s, long.path_xy, float(long.yaw_rad[0]), distance_m)
         if t_hit is None and long.outcome == "ok" and run_s < max_time_s:
             run_s = max_time_s     # slower than its first 10 s: one more try, at the cap
-            long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine))
+            long = run_trial(params, duration_s=run_s, config=SimConfig(engine=engine), terrain=terrain)
             out["outcome"] = long.outcome
             t_hit, covered = time_to_distance(long.time_s, long.path_xy, float(long.yaw_rad[0]), distance_m)
     out.update(time_s=t_hit, covered_m=covered, run_s=run_s)
@@ -175,7 +201,19 @@ def plan(quick: bool):
     crawl_keys = [(0.75, 0.0), (0.75, math.pi)] if quick else list(TABLE_IX)
     for f, w in crawl_keys:
         jobs.append(("energy", ("crawl", f, w), crawl_params(w, f)))
+    from soft_quad_sim import terrain_study as TS
+    for i in range(1, len(TERRAIN_ROWS)) if quick else range(len(TERRAIN_ROWS)):
+        jobs.append(("terrain_energy", i, best))
+    for deg in ((0.0, 40.0) if quick else TS.SLOPE_DEG):
+        jobs.append(("slope", deg, best))
+    for amp in ((0.01,) if quick else TS.ROUGH_AMPLITUDE_M):
+        jobs.append(("rough", amp, best))
     return jobs
+
+
+def job_terrain(kind: str, key) -> str:
+    """The terrain spec a job's trial runs on (the terrain tables' cases choose theirs in terrain_study)."""
+    return TERRAIN_ROWS[key][2] if kind == "terrain_energy" else "flat"
 
 
 def _energy_3m_kj(row: dict) -> float | None:
@@ -300,14 +338,23 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
         row = by.get(("energy", name))
         if row is not None:
             trot_e[name] = energy_row(name, f, d, None, row, kj)
-    for name, kj in TABLE_VIII_TERRAIN:
-        L.append(f"| {name} | 0.8 | 0.2 | — | not reproduced: the model has flat ground only | | | | | {kj} |")
+    paper_terrain = dict(TABLE_VIII_TERRAIN)
+    terrain_e = {}
+    for i, (name, label, _spec) in enumerate(TERRAIN_ROWS):
+        row = by.get(("terrain_energy", i))
+        if row is not None:
+            terrain_e[f"{name}, {label}"] = (name, energy_row(f"{name}, {label}", 0.8, 0.2, None, row,
+                                                              paper_terrain[name]))
     for (f, w), kj in TABLE_IX.items():
         row = by.get(("energy", ("crawl", f, w)))
         if row is not None:
             crawl_e[(f, w)] = energy_row("crawl", f, "—", w, row, kj)
     L += ["", "Net and peak speed: the first 10 s (as Table VI). D of a crawl: the crawl's stance is 3/4 of "
           "the cycle (`soft_quad_gait.gaits`, item 5); omega_d of a trot: none.", ""]
+    if terrain_e:
+        L += ["The terrain rows: on an incline 3.0 m up it (the net speed is horizontal, along the heading); "
+              "their power is the flat-ground one, since the supply model is driven by the commanded curves, "
+              "which do not depend on the ground: the terrain changes the energy only through the time.", ""]
     if why:
         L += [f"Runs that did not cover {FIXED_DISTANCE_M:g} m (— in *ours*):", ""] + why + [""]
     else:
@@ -316,13 +363,19 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
           "| trot | crawl f [Hz] | crawl omega_d | ours | paper |", "|---|---|---|---|---|"]
     from soft_quad_pneumatics.energy import energy_saving_percent
     paper_kj = {n: k for n, _f, _d, k in TABLE_VIII}
-    for name, ke in trot_e.items():
+    paper_kj.update(paper_terrain)
+    rows_x = [(name, name, ke) for name, ke in trot_e.items()] + [(lab, n, ke) for lab, (n, ke) in terrain_e.items()]
+    for label, name, ke in rows_x:
         for (f, w), ce in crawl_e.items():
             ours = None if (ke is None or ce is None) else energy_saving_percent(ce * 1000, ke * 1000)
             paper = energy_saving_percent(TABLE_IX[(f, w)], paper_kj[name])
-            L.append(f"| {name} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
+            L.append(f"| {label} | {f} | {OMEGA_LABEL[w]} | {_fmt(ours, '.1f')} | {paper:.1f} |")
+    if terrain_e:
+        L += ["", "The terrain trots are compared with the crawls on flat ground, as in the paper's Table X."]
+    L += terrain_tables(rows)
     L += ["", "## Where and why we differ", ""]
     L += differences(by, trot_e, crawl_e)
+    L += terrain_differences(rows)
     text = "\n".join(L) + "\n"
     path.write_text(text)
     return text
@@ -379,9 +432,60 @@ def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
             "on the prototype costs more energy per 3 m, and eq. (27)'s savings follow from the times. "
             + (f"{len(got)} of {len(got) + len(missing)} runs covered {FIXED_DISTANCE_M:g} m"
                + (" (the others: see under Tables VIII-IX)." if missing else ".") + " ")
-            + "The regulators' own consumption, leakage and the long supply tubes are not modelled. The sloped "
-            "and irregular terrain rows are not reproduced (flat ground only).")
+            + "The regulators' own consumption, leakage and the long supply tubes are not modelled.")
     return L
+
+
+def terrain_tables(rows: list[dict]) -> list[str]:
+    """The best trot against slope angle and roughness (soft_quad_sim.terrain_study), the paper's 40 deg beside."""
+    from soft_quad_sim import terrain_study as TS
+    from soft_quad_sim.config import SimConfig
+
+    slopes = [r["trial"] for r in rows if r["kind"] == "slope"]
+    rough = [r["trial"] for r in rows if r["kind"] == "rough"]
+    L = []
+    if slopes:
+        L += ["", "## Terrain — the best trot against slope angle", "",
+              "The paper's best trot on an incline rising along its start heading "
+              "(`soft_quad_sim.terrain`, real inclined ground, mu = 0.6 x 1.08), and the robot standing in its "
+              "stance pose with the gait off. Speed: progress up the incline / time (10 s trials).", ""]
+        L += TS.slope_table(slopes, SimConfig().mu_effective)
+    if rough:
+        L += ["", "## Terrain — the best trot against roughness", "",
+              "The same trot on a rough heightfield (RMS height as given). Speed: mean forward speed along "
+              "the heading (10 s trials).", ""]
+        L += TS.rough_table(rough)
+    return L
+
+
+def terrain_differences(rows: list[dict]) -> list[str]:
+    """The terrain bullet of 'Where and why we differ', from the terrain tables' figures."""
+    from soft_quad_sim import terrain_study as TS
+    from soft_quad_sim.config import SimConfig
+
+    slopes = sorted((r["trial"] for r in rows if r["kind"] == "slope"), key=lambda r: r["slope_deg"])
+    if not slopes:
+        return []
+    mu = SimConfig().mu_effective
+    stands = [r["slope_deg"] for r in slopes if r.get("stand_slide_m") is not None
+              and abs(r["stand_slide_m"]) < TS.STAND_SLIDE_M]
+    stop = TS.stops_at(slopes, "slope_deg")
+    flat = next((r for r in slopes if r["slope_deg"] == 0), None)
+    slip = "" if flat is None or flat.get("slip_m") is None else (
+        f" ({flat['slip_m']:.1f} m of heel slip in 10 s on flat ground)")
+    return [
+        f"- **Terrain (Trotting_6, 7; the 40 deg claim).** The paper's prototype trotted up a "
+        f"{TS.PAPER_SLOPE_DEG:g} deg incline (Sec. V-C). With the paper's floor friction, mu = 0.6 (+8 %: "
+        f"{mu:.3f}), the friction angle is atan({mu:.3f}) = {TS.friction_angle_deg(mu):.1f} deg: above it no "
+        "Coulomb contact can hold a robot that only pushes on the ground, so our model slides down a 40 deg "
+        f"incline even with the gait off; standing, it holds up to {max(stands) if stands else '—'} deg of the "
+        "angles measured. The paper does not give its incline's friction; tan(40 deg) = 0.84 would be the "
+        "least that holds a robot there. Trotting, the heels slide in every stance" + slip + "; on an incline "
+        "gravity biases that sliding downhill, so the best trot "
+        + (f"stops climbing at {stop:g} deg" if stop is not None else "climbs every angle measured")
+        + ", well below the friction angle. We do not raise mu to meet the paper's claim. Rough ground: a "
+        "smooth heightfield of cm-scale RMS height, not sand, pebbles and grass (no granular or compliant "
+        "ground in either engine)."]
 
 
 def default_output(root: Path, quick: bool, engine: str = "pybullet") -> Path:
@@ -438,7 +542,7 @@ def main(argv=None) -> int:
     print(f"[reproduce] {len(jobs)} runs of {duration:g} s in {args.engine} on {args.workers} worker(s)", flush=True)
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
         futs = [ex.submit(_job, kind, key, p.to_dict(), duration, energy_s, args.engine, FIXED_DISTANCE_M,
-                          max_cover) for kind, key, p in jobs]
+                          max_cover, job_terrain(kind, key)) for kind, key, p in jobs]
         for i, fut in enumerate(futs, 1):
             row = fut.result()
             rows.append(row)
