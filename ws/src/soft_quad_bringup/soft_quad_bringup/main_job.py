@@ -4,14 +4,17 @@ Starts the graph of :mod:`.sim_graph` (the launch file's graph too): ``sim``
 (headless PyBullet, publishing ``/clock``), ``gait_generator``, ``pneumatics``
 (sim backend), ``energy_monitor`` and ``recorder``, as separate processes on
 sim time, each with its package's parameter file; runs for ``--duration-s``
-of sim time; stops everything cleanly (SIGINT in reverse start order, so the
+of sim time (the sim holds there, and the run ends once the energy monitor
+has integrated the supply samples up to that time, so the bag and the energy
+end at the same sim time in every run); stops everything cleanly (SIGINT in reverse start order, so the
 recorder closes the bag last); then summarises the bag beside the paper's numbers and writes
 ``runs/<timestamp>/``:
 
 * ``bag/``           the rosbag2 (MCAP) bag of every topic of the graph
 * ``summary.json``   the analysis summary plus the paper's figures
 * ``plots/*.png``    XY path, speed, power, limb curves, pressures
-* ``gait.gif``       the gait, rendered headless by the sim node
+* ``gait.gif``       the gait, rendered headless: by the sim node while it runs in real time,
+                     from the bag's odom and joint_states after a ``--fast`` run
 * ``graph.log``      every node's output, prefixed with its name
 
 The equivalent on a full ROS 2 install is ``ros2 launch soft_quad_bringup
@@ -42,13 +45,10 @@ PAPER = {
     "body_length_m": C.BODY_LENGTH_M,
     "cost_of_transport": C.COST_OF_TRANSPORT_PROTOTYPE,
 }
-#: Table VII: peak angular speed per turn radius [rad m^-1 s^-1], (direction, lambda cm) -> (PyBullet, prototype)
-TABLE_VII = {
-    ("right", 40): (2.36, 1.99), ("right", 50): (1.64, 1.40), ("right", 60): (1.16, 1.02),
-    ("left", 40): (2.27, 1.92), ("left", 50): (1.57, 1.36), ("left", 60): (1.11, 0.99),
-}
 
 PROFILES = ("trot", "turn-left", "turn-right", "crawl")
+#: after the sim reached its end, wait at most this long [wall s] for the energy monitor to catch up
+DRAIN_TIMEOUT_S = 10.0
 
 #: which options each profile uses; any other gait option is refused for it
 PROFILE_OPTIONS = {
@@ -135,12 +135,38 @@ def graph_values(args, out_dir: Path) -> dict:
              f"terrain={args.terrain}"]
             + [f"{k}={v}" for k, v in effective.items()])
     return {**gait, "engine": args.engine, "terrain": args.terrain, "real_time_factor": 0.0 if args.fast else 1.0,
-            "gui": bool(args.gui),
-            "video": str(out_dir / "gait.gif") if args.video else "", "record": True,
+            "end_time_s": float(args.duration_s), "gui": bool(args.gui),
+            # real time: the sim renders the GIF while it runs (real time leaves it the wall time);
+            # --fast: rendered from the bag afterwards (render_gif_from_bag), the graph renders nothing
+            "video": str(out_dir / "gait.gif") if args.video and not args.fast else "", "record": True,
             "bag": str(out_dir / "bag"), "metadata": meta,
             "foxglove": bool(getattr(args, "foxglove", False)),
             "foxglove_port": int(getattr(args, "foxglove_port", 8765)),
             "foxglove_host": str(getattr(args, "foxglove_host", "127.0.0.1"))}
+
+
+def render_gif_from_bag(bag: Path, path: Path) -> int:
+    """``gait.gif`` from the bag's ``odom`` and ``joint_states`` (:mod:`soft_quad_sim.replay`); returns the frames."""
+    import bisect
+
+    import numpy as np
+
+    from soft_quad_analysis.summary import T_ODOM, BagData
+    from soft_quad_sim import replay
+
+    d = BagData(bag, topics=[T_ODOM, ("joint_states", "sensor_msgs/msg/JointState")])
+    od, js = d.msgs["odom"], d.msgs["joint_states"]
+    if not od or not js:
+        raise RuntimeError(f"{bag} has no odom or no joint_states to render")
+    t_odom = [t for t, _, _ in od]
+
+    def states():
+        for i in replay.frame_indices([t for t, _, _ in js], replay.DEFAULT_FPS):
+            t, _, m = js[i]
+            pose = od[max(0, bisect.bisect_right(t_odom, t + 1e-9) - 1)][2].pose.pose
+            p, o = pose.position, pose.orientation
+            yield (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), dict(zip(m.name, np.asarray(m.position, float)))
+    return replay.render_gif(states(), path, replay.DEFAULT_FPS)
 
 
 def build_graph(args, out_dir: Path) -> list[NodeSpec]:
@@ -158,7 +184,7 @@ def build_graph(args, out_dir: Path) -> list[NodeSpec]:
 
 
 class SimClockWatcher:
-    """Follows ``/clock`` from the runner's own process (rclpy, best effort)."""
+    """Follows ``/clock`` (rclpy, best effort) and the stamps of ``energy`` from the runner's own process."""
 
     def __init__(self):
         import rclpy
@@ -167,6 +193,7 @@ class SimClockWatcher:
         from rosgraph_msgs.msg import Clock
 
         from soft_quad_core.rosnode import make_executor
+        from soft_quad_msgs.msg import EnergyState
 
         self.ctx = Context()
         rclpy.init(context=self.ctx)
@@ -177,6 +204,8 @@ class SimClockWatcher:
         # what rclpy's own TimeSource uses for /clock: best effort, depth 1
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.node.create_subscription(Clock, "/clock", self._on_clock, qos)
+        self.energy_stamp_s: float | None = None     # newest EnergyState stamp (sample time) [s]
+        self.node.create_subscription(EnergyState, "energy", self._on_energy, 100)
         self.ex = make_executor(self.ctx)
         self.ex.add_node(self.node)
         self._stop = False
@@ -188,6 +217,11 @@ class SimClockWatcher:
         if self.first_wall is None:
             self.first_wall = time.monotonic()
             self.first_sim_s = self.sim_time_s
+
+    def _on_energy(self, msg) -> None:
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if self.energy_stamp_s is None or t > self.energy_stamp_s:
+            self.energy_stamp_s = t
 
     def _spin(self) -> None:
         while not self._stop and self.ctx.ok():
@@ -259,7 +293,8 @@ def _num(d: dict, *path, default=float("nan")) -> float:
 
 def terrain_summary(summary: dict, spec: str) -> dict:
     """The ground of the run and base_link's progress over it: up the incline and height gained
-    (``soft_quad_core.measures.slope_progress`` of the odom's first and last positions)."""
+    (``soft_quad_core.measures.slope_progress`` between the mean odom positions of the first and the
+    last second; the speed divides by the time between those windows' centres)."""
     from soft_quad_core.measures import slope_progress
     from soft_quad_sim.terrain import parse_spec
 
@@ -269,7 +304,7 @@ def terrain_summary(summary: dict, spec: str) -> dict:
     m = summary.get("motion") or {}
     if m.get("start_xyz_m") and m.get("end_xyz_m"):
         prog, dz = slope_progress([m["start_xyz_m"], m["end_xyz_m"]], out["slope_rad"], t.uphill_rad)
-        T = m.get("duration_s") or 0.0
+        T = (m.get("duration_s") or 0.0) - 1.0
         out.update(slope_progress_m=prog, height_gained_m=dz, slope_speed_mps=prog / T if T > 0 else None)
     return out
 
@@ -328,7 +363,7 @@ def paper_figures(args, params) -> tuple[dict, str]:
     """
     from soft_quad_gait.gaits import PAPER_BEST_TROT
 
-    from .reproduce import FIXED_DISTANCE_M, OMEGA_LABEL, TABLE_IX, TABLE_VIII
+    from .reproduce import FIXED_DISTANCE_M, OMEGA_LABEL, TABLE_IX, TABLE_VII, TABLE_VIII
 
     def same(a, b):
         return abs(a - b) < 1e-6
@@ -452,7 +487,9 @@ def parse_args(argv=None):
                          "rough:RMS_HEIGHT_M; keys are soft_quad_sim.terrain.Terrain fields, e.g. "
                          "rough:0.01,correlation_m=0.05,seed=3 or slope:0.17,friction=0.8")
     ap.add_argument("--gui", action="store_true", help="the engine's GUI window (needs a display)")
-    ap.add_argument("--no-video", dest="video", action="store_false", help="do not write gait.gif")
+    ap.add_argument("--no-video", dest="video", action="store_false",
+                    help="do not write gait.gif (real time: rendered while the sim runs; --fast: from the bag "
+                         "after the run, about 4 s per 10 s of sim time)")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
     ap.add_argument("--timeout-s", type=float, default=None,
                     help="wall-time limit (default: 30 s + 4 x duration)")
@@ -536,14 +573,28 @@ def main(argv=None) -> int:
     status = "error"
     timing = RunTiming()
 
+    # the sim holds at --duration-s (end_time_s); the run is over when the energy monitor has
+    # integrated the supply samples up to its last period boundary within the duration, so that
+    # the bag and the energy end at the same sim time in every run, however fast it ran
+    energy_end_s = math.floor(args.duration_s * sim_graph.ENERGY_RATE_HZ + 1e-6) / sim_graph.ENERGY_RATE_HZ
+
     def done() -> bool:
         if watcher.first_wall is not None and timing.start is None:
             timing.start = (watcher.first_wall, watcher.first_sim_s)
             timing.cpu_start = runner.cpu_times()
         t = watcher.sim_time_s
-        if t is not None and t >= args.duration_s:
+        if timing.end is None and t is not None and t >= args.duration_s:
             timing.end = (time.monotonic(), t)
             timing.cpu_end = runner.cpu_times()
+        if timing.end is None:
+            return False
+        e = watcher.energy_stamp_s
+        if e is not None and e >= energy_end_s - 1e-6:
+            return True
+        if time.monotonic() - timing.end[0] > DRAIN_TIMEOUT_S:
+            print(f"[main_job] warning: no energy message at {energy_end_s:g} s of sim time "
+                  f"{DRAIN_TIMEOUT_S:g} s after the sim reached its end (last: {e}); stopping anyway",
+                  file=sys.stderr)
             return True
         return False
 
@@ -599,6 +650,14 @@ def main(argv=None) -> int:
         plots.plot_bag(bag, out_dir / "plots")
     except Exception as e:  # plots are a convenience; the summary stands without them
         print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
+    if args.video and args.fast:
+        t_gif = time.monotonic()
+        try:
+            n = render_gif_from_bag(bag, out_dir / "gait.gif")
+            print(f"[main_job] gait.gif: {n} frames rendered from the bag in {time.monotonic() - t_gif:.1f} s "
+                  f"(--fast renders after the run; --no-video leaves it out)")
+        except Exception as e:  # the GIF is a convenience, like the plots
+            print(f"[main_job] warning: gait.gif failed: {e}", file=sys.stderr)
     _print_report(h, out_dir, args, paper, source)
     if args.terrain != "flat":
         print(terrain_line(s["terrain"]))
