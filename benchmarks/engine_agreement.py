@@ -27,7 +27,10 @@ Report (markdown + JSON + CSV in ``--report``):
 * where they disagree: agreement per value of every Table IV parameter, and
   a probe of ``--probe`` gaits on which the classes disagree, re-run in
   PyBullet with its solver converged (50 iterations) and at dt = 1/480 s,
-  and in MuJoCo with stiffer contacts (time constant 0.01 s): how many of
+  in MuJoCo with stiffer contacts (time constant 0.01 s), and in PyBullet
+  with a foot counted in contact only while its contact distance is <= 0
+  (Bullet also reports points up to its contact threshold apart; the motion
+  is the same, the recorded contacts and so the slip differ): how many of
   the disagreements each modelling difference accounts for.
 
 Resumable: every finished trial is a line of ``--cache`` (JSON lines); a rerun
@@ -52,7 +55,26 @@ MIN_SPEED_MPS = 0.02          # the sweep report's stable criterion
 #: variants of the probe: (name, engine, SimConfig overrides)
 PROBE_VARIANTS = (("pybullet, 50 solver iterations", "pybullet", {"solver_iterations": 50}),
                   ("pybullet, dt = 1/480 s", "pybullet", {"time_step_s": 1.0 / 480.0}),
-                  ("mujoco, contact time constant 0.01 s", "mujoco", {"mujoco_contact_timeconst_s": 0.01}))
+                  ("mujoco, contact time constant 0.01 s", "mujoco", {"mujoco_contact_timeconst_s": 0.01}),
+                  ("pybullet, a foot in contact only while touching (contact distance <= 0)", "pybullet",
+                   {"contacts": "touching"}))
+#: probe overrides that are not SimConfig settings
+NOT_CONFIG = ("contacts",)
+
+
+def _touching_pybullet(cfg):
+    """PyBulletSim that reports only the contact points at distance <= 0 (touching or penetrating).
+
+    Bullet also reports manifold points up to its contact threshold apart; the
+    motion is the same, only what the trial records as contact changes.
+    """
+    from soft_quad_sim.pybullet_engine import PyBulletSim
+
+    class TouchingPyBulletSim(PyBulletSim):
+        def _contact_points(self):
+            return [pt for pt in super()._contact_points() if pt[8] <= 0.0]
+
+    return TouchingPyBulletSim(cfg)
 
 
 def _key(point: dict) -> str:
@@ -72,9 +94,10 @@ def _trial(job):
     from soft_quad_sim.trial import run_trial
 
     params = GaitParams(**point)
+    factory = _touching_pybullet if overrides.get("contacts") == "touching" else None
+    cfg = SimConfig(engine=engine, **{k: v for k, v in overrides.items() if k not in NOT_CONFIG})
     c0 = time.process_time()
-    r = run_trial(params, duration_s=duration, stop_on_fall=True,
-                  config=SimConfig(engine=engine, **overrides))
+    r = run_trial(params, duration_s=duration, stop_on_fall=True, config=cfg, sim_factory=factory)
     row = {"outcome": r.outcome, "message": r.message[:200], "mean_speed_mps": r.mean_speed_mps,
            "yaw_rate_radps": r.yaw_rate_radps, "lateral_drift_m": r.lateral_drift_m,
            "fell": r.fell, "roll_max_rad": r.roll_max_rad, "pitch_max_rad": r.pitch_max_rad,
