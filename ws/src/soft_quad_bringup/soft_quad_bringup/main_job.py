@@ -489,7 +489,7 @@ def parse_args(argv=None):
     ap.add_argument("--gui", action="store_true", help="the engine's GUI window (needs a display)")
     ap.add_argument("--no-video", dest="video", action="store_false",
                     help="do not write gait.gif (real time: rendered while the sim runs; --fast: from the bag "
-                         "after the run, about 4 s per 10 s of sim time)")
+                         "after the run, about 0.8 s of wall time per simulated second)")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
     ap.add_argument("--timeout-s", type=float, default=None,
                     help="wall-time limit (default: 30 s + 4 x duration)")
