@@ -5,6 +5,7 @@ import asyncio
 import json
 import os
 import re
+import signal
 import socket
 import struct
 import subprocess
@@ -60,7 +61,10 @@ def test_run_sh_foxglove_serves_the_live_graph(ros_domain, tmp_path):
                 channels = {}
                 t_end = time.monotonic() + 60
                 while not GRAPH_TOPICS <= set(channels) and time.monotonic() < t_end:
-                    m = json.loads(await asyncio.wait_for(ws.recv(), 60))
+                    raw = await asyncio.wait_for(ws.recv(), 60)
+                    if isinstance(raw, bytes):   # binary frames (the sim-time broadcast) carry no advertise
+                        continue
+                    m = json.loads(raw)
                     if m["op"] == "advertise":
                         channels.update({c["topic"]: c for c in m["channels"]})
                 assert GRAPH_TOPICS <= set(channels), sorted(GRAPH_TOPICS - set(channels))
@@ -80,7 +84,13 @@ def test_run_sh_foxglove_serves_the_live_graph(ros_domain, tmp_path):
         out = p.communicate(timeout=240)[0]          # the run ends by itself, the bridge with it
     finally:
         if p.poll() is None:
-            os.killpg(p.pid, 9)
-            p.wait(10)
+            # Ctrl-C first: the main job stops the graph's nodes, which run in sessions of their own
+            # and would outlive a SIGKILL of run.sh's group
+            os.killpg(p.pid, signal.SIGINT)
+            try:
+                p.wait(60)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(10)
     assert p.returncode == 0, "".join(lines) + out[-3000:]
     assert "foxglove_bridge" in (tmp_path / "run" / "graph.log").read_text()
