@@ -12,7 +12,7 @@ pneumatics:
     baseline_pressure_pa: 162500.0
     bending_stiffness_nm_per_rad: 1.18
     radius_m: 0.02
-    wait_for_subscribers: 0          # sim backend: hold the supply samples until supply/flow has this many (scripts/run.sh: 2)
+    wait_for_subscribers: 0          # sim backend: hold the supply samples until supply/flow and supply/pressure each have this many (scripts/run.sh: 2)
     wait_timeout_s: 30.0             # ... and go on anyway after this long [wall s]
     # backend: sim
     tau_fill_s: 0.15

@@ -104,8 +104,9 @@ class PneumaticsNode(Node):
                      "K_b of eq. (9) [N*m/rad].", 1e-3, 100.0)
         radius = declare(self, "radius_m", _D.radius_m, "PMA radius r [m].", 1e-3, 0.2)
         self._wait_for = declare(self, "wait_for_subscribers", 0,
-                                 "sim backend: publish nothing until supply/flow has this many matched "
-                                 "subscribers and every subscriber the graph knows of is matched (the energy "
+                                 "sim backend: publish nothing until supply/flow and supply/pressure each have "
+                                 "this many matched subscribers and every subscriber the graph knows of is "
+                                 "matched (the energy "
                                  "monitor, a recorder); commands received meanwhile are applied at their "
                                  "stamps afterwards; 0 = at once", 0, 100, read_only=True)
         wait_timeout = declare(self, "wait_timeout_s", 30.0, "go on anyway (with a warning) after waiting this "
@@ -358,16 +359,18 @@ class PneumaticsNode(Node):
         if self._wait_for <= 0:
             return False
         pubs = (self.pub_p, self.pub_v, self.pub_sp, self.pub_sq)
-        have = self.pub_sq.get_subscription_count()
+        # both supply topics: the energy monitor pairs them, and the graph's view of a reader that is
+        # still being discovered on one topic may lag, so "every known subscriber matched" can hold early
+        have = min(self.pub_sq.get_subscription_count(), self.pub_sp.get_subscription_count())
         matched = all(p.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(p.topic_name))
                       for p in pubs)
         if (have < self._wait_for or not matched) and time.monotonic() < self._wait_until:
             return True
         if have < self._wait_for:
-            self.get_logger().warn(f"publishing with {have} of {self._wait_for} supply/flow subscribers "
+            self.get_logger().warn(f"publishing with {have} of {self._wait_for} subscribers on each supply topic "
                                    f"(wait_timeout_s passed)")
         else:
-            self.get_logger().info(f"{have} supply/flow subscriber(s): publishing")
+            self.get_logger().info(f"{have} subscriber(s) on each supply topic: publishing")
         self._wait_for = 0
         return False
 
