@@ -141,7 +141,8 @@ def test_run_sh_trot_end_to_end(ros_domain, tmp_path):
     counts, xs = _read_with_rosbags(bag)
     assert EXPECTED_TOPICS <= set(counts), sorted(EXPECTED_TOPICS - set(counts))
     assert _read_with_mcap(bag) == counts
-    assert counts["/clock"] >= 6 / 0.02  # one per clock_period_s of sim time
+    from soft_quad_bringup.sim_graph import CLOCK_PERIOD_S
+    assert counts["/clock"] >= 6 / CLOCK_PERIOD_S  # one per clock_period_s of sim time
     assert xs[-1] - xs[0] > 0.01, f"the robot did not move forward: x {xs[0]:.3f} -> {xs[-1]:.3f} m"
     # the sim runs in lockstep with the gait generator, so the motion does not hang on the machine's
     # load: 4.44-4.56 cm/s in 7 runs, six of them two at a time

@@ -28,10 +28,11 @@ CONTROL_RATE_HZ = 100.0
 #: sim in lockstep then waits only when it has used them all up, and every consumer still applies
 #: each sample at its stamp (sim README, "Lockstep")
 HORIZON_S = 0.1
-#: the sim publishes /clock every this much sim time [s] (and whenever it waits): every node on sim
-#: time pays for each /clock message, the generator needs no more than its horizon and the
+#: the sim publishes /clock every this much sim time [s] (and whenever it waits), with the state
+#: messages of those steps in one burst before it: every node on sim time pays for each /clock message
+#: and each wake-up, the generator needs no more than its horizon ahead (half of it here) and the
 #: pneumatics node keeps its 100 Hz supply samples on their own grid (sim README, "Lockstep")
-CLOCK_PERIOD_S = 0.02
+CLOCK_PERIOD_S = 0.05
 #: energy_monitor publishes EnergyState every 1 / this of sample time [Hz]; the main job waits for the
 #: message at the last such boundary of its duration before it stops the graph
 ENERGY_RATE_HZ = 10.0
@@ -123,7 +124,7 @@ GRAPH: tuple[NodeDef, ...] = (
     # generator, so the motion does not depend on the machine's load
     NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, subscribes=("limb_curves",), waits_for="odom",
             params={"lockstep": True, "lockstep_period_s": 1.0 / CONTROL_RATE_HZ,
-                    "clock_period_s": CLOCK_PERIOD_S},
+                    "clock_period_s": CLOCK_PERIOD_S, "state_with_clock": True},
             args={"engine": "engine", "terrain": "terrain", "real_time_factor": "real_time_factor", "gui": "gui",
                   "record_path": "video", "end_time_s": "end_time_s"}),
     # the gait generator subscribes odom too (its closed loop): counted, so the sim cannot start

@@ -22,6 +22,7 @@ import sys
 import time
 from dataclasses import fields, replace
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -31,6 +32,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from soft_quad_core.cdr import CdrTemplate, read_stamped_f64
 from soft_quad_core.rosnode import StartupError, declare, run_node
 from soft_quad_core.timing import EventTrace
 from soft_quad_msgs.msg import GaitCommand, GaitEnvelope, LimbCurves
@@ -141,12 +143,15 @@ class GaitGeneratorNode(Node):
         self._gen: GaitGenerator | None = None
         self._config = self._config_from({})
         self._frame_id = self.get_parameter("frame_id").value
+        self._curves_cdr = self._curves_template(self._frame_id)
         # depth: a horizon of samples goes out at once, and a recorder must lose none
         self._pub = self.create_publisher(LimbCurves, "limb_curves", 1000)
         self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, 10)
         self.create_subscription(GaitCommand, "gait_command", self._on_gait_command, 10)
+        # raw: the stamp and the pose are read from the bytes (building a Python Odometry per message
+        # costs more than its delivery)
         self.create_subscription(Odometry, self._odom_topic, self._on_odom,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self._accepted_pub = self.create_publisher(TwistStamped, "cmd_vel_accepted", 10)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -238,6 +243,7 @@ class GaitGeneratorNode(Node):
             self._make_timer()
         if "frame_id" in ov:
             self._frame_id = ov["frame_id"]
+            self._curves_cdr = self._curves_template(self._frame_id)
         if gait_names & set(ov):
             if self._gen is None:
                 self._initial = self._gait_params_from({})
@@ -396,20 +402,21 @@ class GaitGeneratorNode(Node):
             self._trace.close()
             self._trace = None
 
+    @staticmethod
+    def _curves_template(frame_id: str) -> CdrTemplate:
+        """LimbCurves as a CDR template (soft_quad_core.cdr): no message object per sample."""
+        m = LimbCurves()
+        m.header.frame_id = frame_id
+        return CdrTemplate(m, ["theta", "phi", "phase"], ["stance"])
+
     def _publish_sample(self, t_ns: int):
         t = t_ns * 1e-9
         gen = self._generator(t)
         theta, phi, stance, phase = gen.step(t)
         self._drain()
-        msg = LimbCurves()
-        msg.header.stamp.sec = t_ns // 1_000_000_000
-        msg.header.stamp.nanosec = t_ns % 1_000_000_000
-        msg.header.frame_id = self._frame_id
-        msg.theta = [float(v) for v in theta]
-        msg.phi = [float(v) for v in phi]
-        msg.stance = [bool(v) for v in stance]
-        msg.phase = float(phase)
-        self._pub.publish(msg)
+        f64 = np.empty(11)
+        f64[:5], f64[5:10], f64[10] = theta, phi, phase
+        self._pub.publish(self._curves_cdr.serialize(t_ns, f64, np.asarray(stance, dtype=bool)))
 
     # -- refusals and clamps: throttled warnings, one diagnostic per new set of reasons ----------
     def _warn(self, key: str, text: str) -> None:
@@ -514,14 +521,17 @@ class GaitGeneratorNode(Node):
         if p != before:
             self.get_logger().info(f"gait_command: {describe_changes(before, p)}" + (f" ({note})" if note else ""))
 
-    def _on_odom(self, msg: Odometry):
-        st = msg.header.stamp
-        t = st.sec + 1e-9 * st.nanosec
+    def _on_odom(self, raw: bytes):
+        """nav_msgs/Odometry, serialised: its stamp and pose (soft_quad_core.cdr.read_stamped_f64)."""
+        try:
+            stamp_ns, (x, y, _z, qx, qy, qz, qw) = read_stamped_f64(raw, 7, strings_after_header=1)
+        except ValueError as e:
+            self._warn("odom", f"odometry on '{self._odom_topic}' not readable: {e}")
+            return
+        t = stamp_ns * 1e-9
         if t <= 0.0:
             t = self._now()
-        q = msg.pose.pose.orientation
-        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         if not all(math.isfinite(v) for v in (x, y, yaw)):
             self._warn("odom", f"odometry on '{self._odom_topic}' has a non-finite pose: ignored")
             return

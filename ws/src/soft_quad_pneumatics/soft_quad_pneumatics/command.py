@@ -15,13 +15,20 @@ from .kinetostatics import NUM_MODULES, PneumaticCalibration, curves_to_pressure
 from .safety import SafetyResult, check_pressures
 
 
-def command_from_curves(theta, phi, cal: PneumaticCalibration, hard_max_pa: float):
-    """-> (SafetyResult, PMA lengths (15,) or None). Never raises; invalid input -> vented result."""
-    try:
-        th, ph = validate_curves(theta, phi)
-    except ValueError as e:
-        z = np.zeros(3 * NUM_MODULES)
-        return SafetyResult(z, z.copy(), True, f"rejected limb_curves: {e}"), None
+def command_from_curves(theta, phi, cal: PneumaticCalibration, hard_max_pa: float, validated: bool = False):
+    """-> (SafetyResult, PMA lengths (15,) or None). Never raises; invalid input -> vented result.
+
+    ``validated``: theta and phi are already what :func:`validate_curves` returned (the node
+    validates each message once, on arrival), so the check is not repeated.
+    """
+    if validated:
+        th, ph = theta, phi
+    else:
+        try:
+            th, ph = validate_curves(theta, phi)
+        except ValueError as e:
+            z = np.zeros(3 * NUM_MODULES)
+            return SafetyResult(z, z.copy(), True, f"rejected limb_curves: {e}"), None
     res = check_pressures(curves_to_pressures(th, ph, cal), cal.ceiling_pa, hard_max_pa)
     if res.vented:
         return res, None

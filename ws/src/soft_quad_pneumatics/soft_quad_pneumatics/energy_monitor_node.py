@@ -41,15 +41,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_srvs.srv import Trigger
 
+from soft_quad_core.cdr import read_stamped_f64
 from soft_quad_core.constants import P_ATM_PA, ROBOT_MASS_KG
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_msgs.msg import EnergyState, SupplyFlow
 
 from .energy import CONVENTIONS, EnergyIntegrator, SupplyPairer, cost_of_transport
 
-
-def _stamp_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+#: how the inputs are read from their serialised bytes (soft_quad_core.cdr.read_stamped_f64): the stamp and
+#: the first float64 fields after the header (and after Odometry's child_frame_id)
+_ODOM_XY = dict(count=2, strings_after_header=1)
+_VALUE = dict(count=1)
 
 
 class EnergyMonitorNode(Node):
@@ -86,11 +88,12 @@ class EnergyMonitorNode(Node):
         self.rate_hz = rate
         self._published_k: int | None = None   # sample-time period index of the last message
         self._t_last: float | None = None      # stamp of the last sample integrated [s]
-        # depth: the samples may come in bursts (a sim running faster than real time)
+        # depth: the samples may come in bursts (a sim running faster than real time); raw: the few
+        # fields needed are read from the bytes (a Python Odometry costs more to build than to deliver)
         d = self.QUEUE_DEPTH
-        self.create_subscription(FluidPressure, "supply/pressure", self._on_pressure, d)
-        self.create_subscription(SupplyFlow, "supply/flow", self._on_flow, d)
-        self.create_subscription(Odometry, "odom", self._on_odom, d)
+        self.create_subscription(FluidPressure, "supply/pressure", self._on_pressure, d, raw=True)
+        self.create_subscription(SupplyFlow, "supply/flow", self._on_flow, d, raw=True)
+        self.create_subscription(Odometry, "odom", self._on_odom, d, raw=True)
         self.pub = self.create_publisher(EnergyState, "energy", 100)
         self.srv = self.create_service(Trigger, "~/reset", self._on_reset)
         if self._wait_for > 0:
@@ -99,21 +102,31 @@ class EnergyMonitorNode(Node):
         if not self.get_parameter("use_sim_time").value:
             self._idle_timer = self.create_timer(1.0 / rate, self._on_idle_timer)
 
-    def _t(self, stamp) -> float:
-        t = _stamp_s(stamp)
-        return t if t > 0 else self.get_clock().now().nanoseconds * 1e-9
+    def _t(self, stamp_ns: int) -> float:
+        return stamp_ns * 1e-9 if stamp_ns > 0 else self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_pressure(self, msg: FluidPressure):
+    def _on_pressure(self, raw: bytes):
+        """supply/pressure (sensor_msgs/FluidPressure, serialised)."""
         self._stop_idle_timer()
-        p = msg.fluid_pressure - self.p_atm
+        try:
+            stamp_ns, (fluid_pressure,) = read_stamped_f64(raw, **_VALUE)
+        except ValueError:
+            stamp_ns, fluid_pressure = 0, math.nan
+        p = fluid_pressure - self.p_atm
         if not math.isfinite(p):
             self.integ.invalid += 1
             return
-        self._integrate(self.pairs.pressure(self._t(msg.header.stamp), p))
+        self._integrate(self.pairs.pressure(self._t(stamp_ns), p))
 
-    def _on_flow(self, msg: SupplyFlow):
+    def _on_flow(self, raw: bytes):
+        """supply/flow (SupplyFlow, serialised)."""
         self._stop_idle_timer()
-        self._integrate(self.pairs.flow(self._t(msg.header.stamp), msg.flow))
+        try:
+            stamp_ns, (flow,) = read_stamped_f64(raw, **_VALUE)
+        except ValueError:
+            self.integ.invalid += 1
+            return
+        self._integrate(self.pairs.flow(self._t(stamp_ns), flow))
 
     def _integrate(self, pairs) -> None:
         for t, p, q in pairs:
@@ -137,8 +150,12 @@ class EnergyMonitorNode(Node):
     def stale_pressure(self) -> int:
         return self.pairs.stale
 
-    def _on_odom(self, msg: Odometry):
-        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+    def _on_odom(self, raw: bytes):
+        """odom (nav_msgs/Odometry, serialised): the planar path length."""
+        try:
+            _, (x, y) = read_stamped_f64(raw, **_ODOM_XY)
+        except ValueError:
+            x = y = math.nan
         if not (math.isfinite(x) and math.isfinite(y)):
             self.bad_odom += 1
             return

@@ -47,9 +47,9 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure
 
+from soft_quad_core.cdr import CdrTemplate, read_stamped_f64
 from soft_quad_core.constants import P_ATM_PA
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import StampedQueue
@@ -67,8 +67,9 @@ _S = SupplyConfig()
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+def _template(msg, fields) -> CdrTemplate:
+    msg.header.frame_id = "base_link"
+    return CdrTemplate(msg, fields)
 
 
 class PneumaticsNode(Node):
@@ -152,12 +153,13 @@ class PneumaticsNode(Node):
         self.pub_sp = self.create_publisher(FluidPressure, "supply/pressure", 1000)
         self.pub_sq = self.create_publisher(SupplyFlow, "supply/flow", 1000)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        # depth: a horizon of samples can arrive at once
-        self.sub = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000)
-        self._msg_p, self._msg_v = PmaPressures(), RegulatorVoltages()
-        self._msg_sp, self._msg_sq = FluidPressure(), SupplyFlow()
-        for m in (self._msg_p, self._msg_v, self._msg_sp, self._msg_sq):
-            m.header.frame_id = "base_link"
+        # depth: a horizon of samples can arrive at once; raw: theta and phi are read from the bytes
+        self.sub = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000, raw=True)
+        # the published messages as CDR templates (soft_quad_core.cdr): no message objects per sample
+        self._cdr_p = _template(PmaPressures(), ["pressure"])
+        self._cdr_v = _template(RegulatorVoltages(), ["voltage"])
+        self._cdr_sp = _template(FluidPressure(), ["fluid_pressure"])
+        self._cdr_sq = _template(SupplyFlow(), ["flow"])
         self.pending = StampedQueue(eps=0)       # samples received ahead of their stamps, keyed by stamp [ns]
         self.simulated = self.backend_name == "sim"   # the backend is a model: advance it on the stamps
         self._period_ns = int(round(1e9 / self.rate_hz))
@@ -212,13 +214,14 @@ class PneumaticsNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_curves(self, msg: LimbCurves):
-        stamp = _stamp_ns(msg.header.stamp)
+    def _on_curves(self, raw: bytes):
+        """limb_curves (LimbCurves, serialised: the stamp, then theta[5] and phi[5]), validated once here."""
         now = self._now_ns()
         try:                               # invalid input gets the safe state at once, whatever its stamp
-            validate_curves(msg.theta, msg.phi)
-        except ValueError:
-            self._apply(msg, now)
+            stamp, v = read_stamped_f64(raw, 10)
+            msg = (stamp, *validate_curves(v[:5], v[5:]))
+        except ValueError as e:
+            self._reject(f"rejected limb_curves: {e}")
             return
         if stamp > now + self.MAX_LEAD_NS:
             t = time.monotonic()           # wall time: limits how often a person is warned
@@ -239,13 +242,18 @@ class PneumaticsNode(Node):
         else:
             self._apply(msg, now)
 
-    def _apply(self, msg: LimbCurves, t_ns: int):
-        """Command ``msg`` now, at node-clock time ``t_ns`` (validated, limited, or vented)."""
-        res, lengths = command_from_curves(msg.theta, msg.phi, self.cal, self.hard_max)
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self._vent(reason, _ERROR)
+        self.get_logger().error(f"{reason}; all PMAs vented", throttle_duration_sec=1.0)
+
+    def _apply(self, msg: tuple, t_ns: int):
+        """Command ``msg`` = (stamp [ns], theta, phi; validated on arrival) now, at node-clock time ``t_ns``
+        (limited, or vented)."""
+        stamp, theta, phi = msg
+        res, lengths = command_from_curves(theta, phi, self.cal, self.hard_max, validated=True)
         if res.vented:
-            self.rejected += 1
-            self._vent(res.reason, _ERROR)
-            self.get_logger().error(f"{res.reason}; all PMAs vented", throttle_duration_sec=1.0)
+            self._reject(res.reason)
             return
         if not self._write(res.voltages, lengths):
             return
@@ -254,7 +262,7 @@ class PneumaticsNode(Node):
         if self.vented:
             self.vented = False
             self._set_state(_OK, "commanding")
-        self._publish_voltages(res.pressures_pa, res.voltages, msg.header.stamp)
+        self._publish_voltages(res.pressures_pa, res.voltages, stamp)
 
     def _check_watchdog(self, t_ns: int) -> None:
         if self.last_cmd_ns is not None and not self.vented:
@@ -283,8 +291,7 @@ class PneumaticsNode(Node):
         newly = not self.vented or self.state[1] != reason
         self.vented = True
         self.last_cmd_ns = None
-        stamp = None if stamp_ns is None else self._time_msg(stamp_ns)
-        self._publish_voltages(np.zeros(NUM_PMAS), np.zeros(NUM_PMAS), stamp)
+        self._publish_voltages(np.zeros(NUM_PMAS), np.zeros(NUM_PMAS), stamp_ns)
         if newly:
             self._set_state(level, reason)
 
@@ -292,18 +299,12 @@ class PneumaticsNode(Node):
         self.state = (level, message)
         self._publish_diag()
 
-    def _publish_voltages(self, p, v, stamp=None):
-        """PmaPressures and RegulatorVoltages, stamped with the command's stamp (else now).
-
-        The two messages are built once and reused (publishing serialises them at once)."""
-        mp, mv = self._msg_p, self._msg_v
-        mp.header.stamp = stamp if stamp is not None and (stamp.sec or stamp.nanosec) \
-            else self.get_clock().now().to_msg()
-        mp.pressure = np.asarray(p, dtype=np.float64)
-        mv.header.stamp = mp.header.stamp
-        mv.voltage = np.asarray(v, dtype=np.float64)
-        self.pub_p.publish(mp)
-        self.pub_v.publish(mv)
+    def _publish_voltages(self, p, v, stamp_ns: int | None = None):
+        """PmaPressures and RegulatorVoltages, stamped with the command's stamp [ns] (0 or None: now)."""
+        if not stamp_ns:
+            stamp_ns = self._now_ns()
+        self.pub_p.publish(self._cdr_p.serialize(stamp_ns, p))
+        self.pub_v.publish(self._cdr_v.serialize(stamp_ns, v))
 
     def _publish_diag(self):
         level, message = self.state
@@ -322,9 +323,6 @@ class PneumaticsNode(Node):
         self._last_diag_ns = self._now_ns()
 
     # --- loop ---
-    def _time_msg(self, t_ns: int):
-        return Time(nanoseconds=int(t_ns), clock_type=self.get_clock().clock_type).to_msg()
-
     def _advance_backend(self, t_ns: int) -> None:
         """Advance the backend to node-clock time ``t_ns``, adding up its flow for the next supply sample."""
         if self._model_ns is None:
@@ -339,20 +337,15 @@ class PneumaticsNode(Node):
         self._flow_acc[0] += q * dt        # a non-finite reading makes the sample non-finite
         self._flow_acc[1] += dt
 
-    def _publish_supply(self, stamp) -> None:
-        """One supply sample: the pressure now and the mean flow since the last sample."""
+    def _publish_supply(self, stamp_ns: int) -> None:
+        """One supply sample, stamped ``stamp_ns``: the pressure now and the mean flow since the last sample."""
         if self._flow_acc[1] == 0.0:
             return                         # no time has passed since the last sample
         ps = self._supply_p
         q = self._flow_acc[0] / self._flow_acc[1]
         self._flow_acc = [0.0, 0.0]
-        fp, sf = self._msg_sp, self._msg_sq
-        fp.header.stamp = stamp
-        fp.fluid_pressure = float(ps) + P_ATM_PA if math.isfinite(ps) else math.nan
-        self.pub_sp.publish(fp)
-        sf.header.stamp = stamp
-        sf.flow = float(q) if math.isfinite(q) else math.nan
-        self.pub_sq.publish(sf)
+        self.pub_sp.publish(self._cdr_sp.serialize(stamp_ns, [float(ps) + P_ATM_PA if math.isfinite(ps) else math.nan]))
+        self.pub_sq.publish(self._cdr_sq.serialize(stamp_ns, [float(q) if math.isfinite(q) else math.nan]))
 
     def _holding(self) -> bool:
         """True while the start is held for subscribers (parameter wait_for_subscribers)."""
@@ -386,7 +379,7 @@ class PneumaticsNode(Node):
         clock is ``watchdog_timeout_s`` past the latest command, the model
         goes on without commands and the watchdog vents on time. So what the model does and
         publishes depends only on the commands' stamps, not on when they
-        arrived nor on how often the clock ticked (one ``/clock`` per 20 ms
+        arrived nor on how often the clock ticked (one ``/clock`` per 50 ms
         still gives 100 supply samples per second).
         """
         period_ns = self._period_ns
@@ -431,7 +424,7 @@ class PneumaticsNode(Node):
                     break
                 self._advance_backend(nxt)
                 self._check_watchdog(nxt)
-                self._publish_supply(self._time_msg(nxt))
+                self._publish_supply(nxt)
                 nxt += period_ns
         except Exception as e:
             self.get_logger().error(f"backend update failed: {e}", throttle_duration_sec=1.0)
@@ -451,7 +444,7 @@ class PneumaticsNode(Node):
             except Exception as e:
                 self.get_logger().error(f"backend read failed: {e}", throttle_duration_sec=1.0)
                 self._supply_p, self._flow_acc = math.nan, [math.nan, 1.0]
-            self._publish_supply(now.to_msg())
+            self._publish_supply(now_ns)
         if self._last_diag_ns is None or now_ns - self._last_diag_ns >= 1_000_000_000:
             self._publish_diag()             # once per second of the node clock
 

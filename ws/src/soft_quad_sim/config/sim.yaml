@@ -17,6 +17,7 @@ sim:
     lockstep_timeout_s: 1.0  # step on with the last command after waiting this long (wall) [s]
     clock_period_s: 0.01     # publish /clock every this much sim time (and while waiting); 0 = every step [s]
     end_time_s: 0.0          # hold the simulation at this sim time (scripts/run.sh: --duration-s); 0 = run on [s]
+    state_with_clock: false  # odom, joint_states, foot_contacts, /tf held for the next /clock, one burst (scripts/run.sh: true)
     tf_period_s: 0.03333333333333333  # /tf (odom -> base_link, every link) every this much sim time; 0 = none [s]
     record_path: ""
     record_fps: 15.0

@@ -69,7 +69,6 @@ where no OpenGL context can be made), closed on shutdown.
 """
 from __future__ import annotations
 
-import array
 import json
 import math
 import sys
@@ -81,12 +80,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from soft_quad_core.cdr import CdrTemplate, read_stamped_f64
 from soft_quad_core.frames import parent_indices, relative_to_parents
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import EventTrace
@@ -103,14 +102,11 @@ DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliabili
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _stamp(t: float):
-    """builtin_interfaces/Time of a sim time t [s]."""
-    return Time(nanoseconds=int(round(t * 1e9)), clock_type=ClockType.ROS_TIME).to_msg()
-
-
-def _f64(a) -> array.array:
-    """A float64[] message field from an array (the generated setter takes array('d') without checks)."""
-    return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
+#: the float64 fields of odom that change, in the order _publish_state gives them
+ODOM_FIELDS = ("pose.pose.position.x", "pose.pose.position.y", "pose.pose.position.z",
+               "pose.pose.orientation.x", "pose.pose.orientation.y", "pose.pose.orientation.z",
+               "pose.pose.orientation.w", "twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.linear.z",
+               "twist.twist.angular.x", "twist.twist.angular.y", "twist.twist.angular.z")
 
 
 class SimNode(Node):
@@ -153,6 +149,10 @@ class SimNode(Node):
                 "sim time however fast the run was; 0 = run on [s]", 0.0, 1e9, read_only=True)
         declare(self, "trace_path", "", "write a CSV of every /clock, command and wait with its CLOCK_MONOTONIC "
                 "time here at exit ('' = off; benchmarks/graph_speed.py)", read_only=True)
+        declare(self, "state_with_clock", False,
+                "publish odom, joint_states, foot_contacts and /tf of the steps since the last /clock together, "
+                "just before the next /clock (one burst per clock period: each subscriber wakes once per burst); "
+                "each keeps its step's stamp. false = each at its step", read_only=True)
         declare(self, "tf_period_s", 1.0 / 30.0,
                 "publish /tf (odom -> base_link and every link) when sim time crosses a multiple of this, "
                 "with the state messages of that step [s]; 0 = no /tf", 0.0, 10.0, read_only=True)
@@ -209,14 +209,22 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, "odom", 1000)
         self.pub_js = self.create_publisher(JointState, "joint_states", 1000)
         self.pub_fc = self.create_publisher(FootContacts, "foot_contacts", 1000)
-        self._odom_msg = Odometry()
-        self._odom_msg.header.frame_id = "odom"
-        self._odom_msg.child_frame_id = "base_link"
-        self._js_msg = JointState()
+        # the state messages as CDR templates (soft_quad_core.cdr): building them as rclpy message
+        # objects costs more than publishing them
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.child_frame_id = "base_link"
+        self._odom_cdr = CdrTemplate(odom, ODOM_FIELDS)
+        self._js_cdr = None
         self._js_names: list = []
-        self._fc_msg = FootContacts()
-        self._fc_msg.header.frame_id = "base_link"
-        self._sub_curves = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000)
+        fc = FootContacts()
+        fc.header.frame_id = "base_link"
+        self._fc_cdr = CdrTemplate(fc, ["normal_force"], ["in_contact"])
+        self._clock_cdr = CdrTemplate(ClockMsg(), stamp="clock")
+        self.state_with_clock = bool(gp("state_with_clock").value)
+        self._held_state: list = []        # (publisher, bytes) waiting for the next /clock (state_with_clock)
+        # raw: the stamp, theta and phi are read from the bytes (soft_quad_core.cdr.read_stamped_f64)
+        self._sub_curves = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000, raw=True)
         self.pub_description = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
         self.pub_description.publish(String(data=build_urdf(cfg)))
         self.tf_period_s = float(gp("tf_period_s").value)
@@ -270,16 +278,18 @@ class SimNode(Node):
                 return SetParametersResult(successful=False, reason=f"{p.name} can only be set at start-up")
         return SetParametersResult(successful=True)
 
-    def _on_curves(self, msg: LimbCurves):
+    def _on_curves(self, raw: bytes):
+        """limb_curves (LimbCurves, serialised: the stamp, then theta[5] and phi[5])."""
         t0 = time.perf_counter()
         try:
-            th, ph = validate_curves(msg.theta, msg.phi, self.sim.config.phi_max_rad)
+            stamp_ns, v = read_stamped_f64(raw, 10)
+            th, ph = validate_curves(v[:5], v[5:], self.sim.config.phi_max_rad)
         except ValueError as e:
             self.n_rejected += 1
             self._warn_throttled(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
                                  f"valid command: {e}")
             return
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = stamp_ns * 1e-9
         if stamp > self.sim_time + 1.0:     # not on sim time (e.g. a wall-clock stamp): apply now
             if self.lockstep:
                 self._warn_throttled(f"limb_curves stamped {stamp:.3f} s, {stamp - self.sim_time:.1f} s "
@@ -426,6 +436,7 @@ class SimNode(Node):
         self._ended = True
         if self._last_clock_sent != self.sim_time:
             self._publish_clock()
+        self._flush_state()
         self.get_logger().info(f"end_time_s reached: holding at sim time {self.sim_time:.4f} s")
         return True
 
@@ -451,9 +462,23 @@ class SimNode(Node):
         if self._last_clock_sent != self.sim_time or now - self._last_clock_wall > self.RESEND_S:
             self._publish_clock()
 
+    def _emit(self, pub, raw: bytes) -> None:
+        """Publish a state message now, or hold it for the next /clock (``state_with_clock``)."""
+        if self.state_with_clock:
+            self._held_state.append((pub, raw))
+        else:
+            pub.publish(raw)
+
+    def _flush_state(self) -> None:
+        """The state messages held for /clock, in the order of their steps."""
+        held, self._held_state = self._held_state, []
+        for pub, raw in held:
+            pub.publish(raw)
+
     def _publish_clock(self) -> None:
+        self._flush_state()                 # the state up to this time first, then the time itself
         t_ns = time.monotonic_ns()          # before: a subscriber woken by the publish may run first
-        self.pub_clock.publish(ClockMsg(clock=_stamp(self.sim_time)))
+        self.pub_clock.publish(self._clock_cdr.serialize(int(round(self.sim_time * 1e9))))
         self._last_clock_sent = self.sim_time
         self._last_clock_wall = time.monotonic()
         self.profile.clock_msgs += 1
@@ -473,12 +498,12 @@ class SimNode(Node):
         self.profile.physics.add(t1 - t0)
         self.profile.stepped(time.monotonic(), self.sim_time)
         published = False
+        if self.sim.step_count % self.every == 0:
+            self._publish_state()
+            published = True
         cp = self.clock_period_s
         if cp <= 0 or math.floor(self.sim_time / cp + 1e-6) > math.floor(prev / cp + 1e-6):
             self._publish_clock()
-            published = True
-        if self.sim.step_count % self.every == 0:
-            self._publish_state()
             published = True
         if published:
             self.profile.publish.add(time.perf_counter() - t1)
@@ -486,38 +511,25 @@ class SimNode(Node):
             self._frame()
 
     def _publish_state(self):
-        """odom, joint_states and foot_contacts of this step (the messages are built once and reused:
-        building a nav_msgs/Odometry in Python costs more than publishing it)."""
-        stamp = _stamp(self.sim_time)
+        """odom, joint_states and foot_contacts of this step (CDR templates refilled: no message objects)."""
+        stamp_ns = int(round(self.sim_time * 1e9))
         pos, orn = self.sim.base_pose()
         lin, ang = self.sim.base_velocity()
         R = quat_to_matrix(orn)
-        odom = self._odom_msg
-        odom.header.stamp = stamp
-        p = odom.pose.pose.position
-        p.x, p.y, p.z = map(float, pos)
-        o = odom.pose.pose.orientation
-        o.x, o.y, o.z, o.w = map(float, orn)
-        vl, wl = R.T @ lin, R.T @ ang            # twist in the child frame (REP-105)
-        tw = odom.twist.twist
-        tw.linear.x, tw.linear.y, tw.linear.z = map(float, vl)
-        tw.angular.x, tw.angular.y, tw.angular.z = map(float, wl)
-        self.pub_odom.publish(odom)
+        # twist in the child frame (REP-105)
+        self._emit(self.pub_odom, self._odom_cdr.serialize(
+            stamp_ns, np.concatenate([pos, orn, R.T @ np.asarray(lin), R.T @ np.asarray(ang)])))
         names, q, v = self.sim.joint_states()
-        js = self._js_msg
-        js.header.stamp = stamp
         if self._js_names != names:
-            js.name = names
+            js = JointState()
+            js.name = list(names)
+            js.position = [0.0] * len(names)
+            js.velocity = [0.0] * len(names)
+            self._js_cdr = CdrTemplate(js, ["position", "velocity"])
             self._js_names = list(names)
-        js.position = _f64(q)
-        js.velocity = _f64(v)
-        self.pub_js.publish(js)
+        self._emit(self.pub_js, self._js_cdr.serialize(stamp_ns, np.concatenate([q, v])))
         c, f = self.sim.foot_contacts()
-        fc = self._fc_msg
-        fc.header.stamp = stamp
-        fc.in_contact = [bool(x) for x in c]
-        fc.normal_force = _f64(f)
-        self.pub_fc.publish(fc)
+        self._emit(self.pub_fc, self._fc_cdr.serialize(stamp_ns, f, np.asarray(c, dtype=bool)))
         if self.pub_tf is not None:
             k = math.floor(self.sim_time / self.tf_period_s + 1e-6)
             if k > self._tf_index:
@@ -533,7 +545,7 @@ class SimNode(Node):
         except ValueError as e:
             self._warn_throttled(f"/tf not published: {e}")
             return
-        self.pub_tf.publish(raw)
+        self._emit(self.pub_tf, raw)
 
     # -- recording -----------------------------------------------------------
     def _open_writer(self):
@@ -567,7 +579,8 @@ class SimNode(Node):
                 self.writer = None
 
     def on_shutdown(self):
-        """run_node's hook: the profile line (and the trace file) at exit."""
+        """run_node's hook: the state still held, the profile line (and the trace file) at exit."""
+        self._flush_state()
         self.get_logger().info("lockstep profile: " + json.dumps(self.profile.summary(self.pacer)))
         if self.trace is not None:
             self.trace.close()
