@@ -145,8 +145,11 @@ def graph_values(args, out_dir: Path) -> dict:
             "foxglove_host": str(getattr(args, "foxglove_host", "127.0.0.1"))}
 
 
-def render_gif_from_bag(bag: Path, path: Path) -> int:
-    """``gait.gif`` from the bag's ``odom`` and ``joint_states`` (:mod:`soft_quad_sim.replay`); returns the frames."""
+def render_gif_from_bag(bag: Path, path: Path, workers: int | None = None) -> int:
+    """``gait.gif`` from the bag's ``odom`` and ``joint_states`` (:mod:`soft_quad_sim.replay`); returns the frames.
+
+    ``workers``: rendering processes (default: one per core, at most 2).
+    """
     import bisect
 
     import numpy as np
@@ -166,7 +169,36 @@ def render_gif_from_bag(bag: Path, path: Path) -> int:
             pose = od[max(0, bisect.bisect_right(t_odom, t + 1e-9) - 1)][2].pose.pose
             p, o = pose.position, pose.orientation
             yield (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), dict(zip(m.name, np.asarray(m.position, float)))
-    return replay.render_gif(states(), path, replay.DEFAULT_FPS)
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1)
+    return replay.render_gif(states(), path, replay.DEFAULT_FPS, workers=workers)
+
+
+class GifAfterRun:
+    """``--fast``: ``gait.gif`` rendered from the bag in a thread (its frames in worker processes) while
+    the main job summarises and plots the bag; :meth:`report` waits for it and says how long it took."""
+
+    def __init__(self, bag: Path, path: Path):
+        self.t0 = time.monotonic()
+        self.result: tuple[str, object] | None = None
+        self.thread = threading.Thread(target=self._run, args=(bag, path), daemon=True)
+        self.thread.start()
+
+    def _run(self, bag, path):
+        try:
+            self.result = ("ok", render_gif_from_bag(bag, path))
+        except Exception as e:  # noqa: BLE001 - the GIF is a convenience, like the plots
+            self.result = ("error", e)
+        self.wall_s = time.monotonic() - self.t0
+
+    def report(self) -> None:
+        self.thread.join()
+        kind, value = self.result or ("error", "no result")
+        if kind == "ok":
+            print(f"[main_job] gait.gif: {value} frames rendered from the bag in {self.wall_s:.1f} s "
+                  f"(--fast renders after the run, beside the summary; --no-video leaves it out)")
+        else:
+            print(f"[main_job] warning: gait.gif failed: {value}", file=sys.stderr)
 
 
 def build_graph(args, out_dir: Path) -> list[NodeSpec]:
@@ -630,10 +662,13 @@ def main(argv=None) -> int:
     from soft_quad_analysis import plots
     from soft_quad_analysis import summary as summ
     bag = out_dir / "bag"
+    gif = GifAfterRun(bag, out_dir / "gait.gif") if args.video and args.fast else None
     try:
         s = summ.summarize(bag)
     except Exception as e:
         print(f"[main_job] error: could not summarise {bag}: {e}", file=sys.stderr)
+        if gif is not None:
+            gif.report()
         print(timing.report(args.fast))
         return 1
     h = headline(s)
@@ -650,14 +685,8 @@ def main(argv=None) -> int:
         plots.plot_bag(bag, out_dir / "plots")
     except Exception as e:  # plots are a convenience; the summary stands without them
         print(f"[main_job] warning: plots failed: {e}", file=sys.stderr)
-    if args.video and args.fast:
-        t_gif = time.monotonic()
-        try:
-            n = render_gif_from_bag(bag, out_dir / "gait.gif")
-            print(f"[main_job] gait.gif: {n} frames rendered from the bag in {time.monotonic() - t_gif:.1f} s "
-                  f"(--fast renders after the run; --no-video leaves it out)")
-        except Exception as e:  # the GIF is a convenience, like the plots
-            print(f"[main_job] warning: gait.gif failed: {e}", file=sys.stderr)
+    if gif is not None:
+        gif.report()
     _print_report(h, out_dir, args, paper, source)
     if args.terrain != "flat":
         print(terrain_line(s["terrain"]))

@@ -36,29 +36,100 @@ def frame_indices(stamps_s: Sequence[float], fps: float) -> list[int]:
     return [max(0, bisect.bisect_right(stamps_s, t0 + k / fps + 1e-9) - 1) for k in range(n)]
 
 
+def _render_frames(job) -> list:
+    """One worker's share of the frames: (states, width, height, config) -> GIF frames (PIL, palette mode)."""
+    from PIL import Image
+
+    from .pybullet_engine import PyBulletSim
+
+    states, width, height, config = job
+    engine = PyBulletSim(config)
+    try:
+        names = engine.joint_names
+        out = []
+        for pos, orn, q_by_name in states:
+            engine.set_state(pos, orn, np.array([float(q_by_name.get(name, 0.0)) for name in names]))
+            # the adaptive palette of each frame, as imageio's GIF writer makes it
+            out.append(Image.fromarray(engine.render_rgb(width, height)).convert("P", palette=Image.Palette.ADAPTIVE))
+        return out
+    finally:
+        engine.close()
+
+
+def _render_in_processes(jobs) -> list:
+    """Each job in its own ``python -m soft_quad_sim.replay`` process (pickles over its stdin and stdout).
+
+    New interpreters, not forks: the caller may hold threads (a main job's middleware), and no
+    assumption is made about its ``__main__``.
+    """
+    import pickle
+    import subprocess
+    import sys
+
+    procs = []
+    try:
+        for job in jobs:
+            p = subprocess.Popen([sys.executable, "-m", "soft_quad_sim.replay"], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE)
+            procs.append(p)
+            p.stdin.write(pickle.dumps(job))
+            p.stdin.close()
+        out = []
+        for p in procs:
+            data = p.stdout.read()
+            if p.wait() != 0:
+                raise RuntimeError(f"frame renderer exited with {p.returncode}")
+            out.append(pickle.loads(data))
+        return out
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
 def render_gif(states: Iterable[tuple[Sequence[float], Sequence[float], dict[str, float]]], path,
-               fps: float = DEFAULT_FPS, width: int = 320, height: int = 240, config=None) -> int:
+               fps: float = DEFAULT_FPS, width: int = 320, height: int = 240, config=None,
+               workers: int = 1) -> int:
     """Write the GIF of ``states`` (base position [m], base quaternion x, y, z, w, {joint name: angle [rad]})
     at ``fps`` frames per second to ``path``; returns the number of frames.
 
     Joints missing from a state keep 0 (straight). ``config``: the SimConfig of the model (default Table II).
+    ``workers`` > 1: the frames are rendered by that many processes, each its own PyBullet model and a
+    contiguous share of the states (TinyRenderer takes about 40 ms per 320 x 240 frame on one core);
+    the GIF is the same. Each frame lasts 1 / fps, rounded to the GIF's 10 ms.
     """
-    import imageio.v2 as imageio
-
-    from .pybullet_engine import PyBulletSim
-
     width, height = check_render_size(width, height)
-    path = Path(path)
-    engine = PyBulletSim(config)
-    n = 0
-    try:
-        names = engine.joint_names
-        with imageio.get_writer(str(path), mode="I", duration=1.0 / fps, loop=0) as w:
-            for pos, orn, q_by_name in states:
-                q = np.array([float(q_by_name.get(name, 0.0)) for name in names])
-                engine.set_state(pos, orn, q)
-                w.append_data(engine.render_rgb(width, height))
-                n += 1
-    finally:
-        engine.close()
-    return n
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be positive and finite, got {fps}")
+    states = [(tuple(pos), tuple(orn), dict(q)) for pos, orn, q in states]
+    if not states:
+        raise ValueError("no states to render")
+    workers = max(1, min(int(workers), len(states)))
+    bounds = [len(states) * k // workers for k in range(workers + 1)]
+    jobs = [(states[a:b], width, height, config) for a, b in zip(bounds[:-1], bounds[1:])]
+    if workers == 1:
+        frames = _render_frames(jobs[0])
+    else:
+        frames = [f for part in _render_in_processes(jobs) for f in part]
+    frames[0].save(str(Path(path)), format="GIF", save_all=True, append_images=frames[1:],
+                   duration=10 * round(100.0 / fps), loop=0)      # GIF delays are in 10 ms units
+    return len(frames)
+
+
+def _worker_main() -> int:
+    """``python -m soft_quad_sim.replay``: render the pickled job on stdin, the frames pickled to stdout."""
+    import os
+    import pickle
+    import sys
+
+    job = pickle.load(sys.stdin.buffer)
+    out = os.fdopen(os.dup(1), "wb")           # the pickle's own descriptor: PyBullet prints to fd 1
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    out.write(pickle.dumps(_render_frames(job)))
+    out.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_worker_main())

@@ -1,0 +1,46 @@
+"""soft_quad_sim.replay: the GIF of recorded states, rendered in one process or in several, is the same."""
+import numpy as np
+import pytest
+from PIL import Image
+
+from soft_quad_sim import replay
+
+
+def _states(n=5):
+    from soft_quad_sim.pybullet_engine import PyBulletSim
+    e = PyBulletSim(None)
+    try:
+        names = e.joint_names
+    finally:
+        e.close()
+    return [((0.02 * k, 0.0, 0.12), (0.0, 0.0, np.sin(0.1 * k), np.cos(0.1 * k)),
+             {name: 0.05 * k * (-1) ** i for i, name in enumerate(names)}) for k in range(n)]
+
+
+def _frames(path):
+    im = Image.open(path)
+    out = []
+    for k in range(im.n_frames):
+        im.seek(k)
+        out.append((np.asarray(im.convert("RGB")), im.info.get("duration")))
+    return out
+
+
+def test_gif_from_states_same_with_worker_processes(tmp_path):
+    states = _states()
+    one, two = tmp_path / "one.gif", tmp_path / "two.gif"
+    assert replay.render_gif(states, one, fps=10, width=64, height=48) == 5
+    assert replay.render_gif(states, two, fps=10, width=64, height=48, workers=2) == 5
+    a, b = _frames(one), _frames(two)
+    assert len(a) == len(b) == 5
+    for (fa, da), (fb, db) in zip(a, b):
+        assert np.array_equal(fa, fb) and da == db == 100      # 1 / fps, in the GIF's 10 ms units
+    assert not np.array_equal(a[0][0], a[-1][0])                # the robot moved between the states
+    with pytest.raises(ValueError):
+        replay.render_gif([], tmp_path / "none.gif")
+
+
+def test_frame_indices_pick_the_latest_state_at_each_frame_time():
+    assert replay.frame_indices([0.0, 0.05, 0.1, 0.2], 10.0) == [0, 2, 3]
+    with pytest.raises(ValueError):
+        replay.frame_indices([0.0], 0.0)
