@@ -50,3 +50,15 @@ def test_reproduce_rejects_bad_options(tmp_path):
     p = subprocess.run(["bash", str(REPO / "scripts" / "reproduce.sh"), "--duration-s", "-3"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "duration" in p.stderr
+
+
+def test_crawl_veer_note():
+    """The report says why a crawl between omega_d = 0 and pi did not cover the fixed distance, and only then."""
+    import math
+
+    from soft_quad_bringup.reproduce import crawl_veer_note
+    assert crawl_veer_note([]) == []
+    assert crawl_veer_note([0.0, math.pi]) == []
+    text = " ".join(crawl_veer_note([math.pi / 2]))
+    assert "mirror image" in text and "3 pi/2" in text and "MuJoCo" in text
+    assert "benchmarks/crawl_yaw.py" in text and (REPO / "benchmarks" / "crawl_yaw.py").is_file()

@@ -252,6 +252,41 @@ def test_crawl_definition():
         Gait(GaitParams(gait="crawl", omega_d_rad=4.0))
 
 
+def _shift_matching_mirror(s, n):
+    """The time shifts k (samples) with mirror(s)(t) == s(t + k) over the cycle, for a stance schedule s (n, 4)."""
+    mirrored = s[:, [C.FL, C.FR, C.BR, C.BL]]           # left <-> right: FR <-> FL, BL <-> BR
+    return [k for k in range(n) if np.array_equal(mirrored, np.roll(s, -k, axis=0))]
+
+
+def test_crawl_footfall_mirror_symmetry():
+    """A crawl's footfall pattern is its own left-right mirror image up to a time shift only at omega_d = 0 and
+    pi; the mirror image of omega_d is the crawl of 2 pi - omega_d, so at pi/2 (as at every omega_d between)
+    the pattern is chiral: FL+BR's swing follows FR+BL's at once, and the reverse waits half a cycle."""
+    n = 240
+    labels = [0.0, math.pi / 6, math.pi / 4, math.pi / 3, math.pi / 2, 2 * math.pi / 3, 3 * math.pi / 4,
+              5 * math.pi / 6, math.pi]
+    for omega in labels:
+        g = Gait(crawl_params(omega, 0.5))
+        _, _, s, _ = g.sample_array(np.arange(n) * g.period_s / n)
+        shifts = _shift_matching_mirror(s, n)
+        if omega in (0.0, math.pi):
+            assert shifts == ([0] if omega == 0.0 else [n // 2])
+        else:
+            assert shifts == []
+            # the mirror image: FR+BL omega_d / (2 pi) of a cycle behind FL+BR (the crawl of 2 pi - omega_d)
+            lag = int(round(n * omega / (2 * math.pi)))
+            mirrored = s[:, [C.FL, C.FR, C.BR, C.BL]]
+            np.testing.assert_array_equal(mirrored[:, [C.FL, C.BR]], s[:, [C.FR, C.BL]])
+            np.testing.assert_array_equal(mirrored[:, [C.FR, C.BL]], np.roll(s[:, [C.FR, C.BL]], lag, axis=0))
+    # at pi/2: FR+BL swing in u = [3/4, 1), FL+BR in [0, 1/4): back to back, then all four down for half a cycle
+    g = Gait(crawl_params(math.pi / 2, 0.5))
+    _, _, s, _ = g.sample_array(np.arange(n) * g.period_s / n)
+    u = np.arange(n) / n
+    np.testing.assert_array_equal(~s[:, C.FR], u >= 0.75)
+    np.testing.assert_array_equal(~s[:, C.FL], u < 0.25)
+    assert s[(u >= 0.25) & (u < 0.75)].all()
+
+
 def test_crawl_posture_clears_the_body():
     """The default crawl posture: Table IV's lowest x_d and largest rho; its swing arc rises above the limb origin."""
     p = crawl_params(0.0, 0.5)

@@ -362,6 +362,7 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
               "which do not depend on the ground: the terrain changes the energy only through the time.", ""]
     if why:
         L += [f"Runs that did not cover {FIXED_DISTANCE_M:g} m (— in *ours*):", ""] + why + [""]
+        L += crawl_veer_note([w for (_f, w), e in crawl_e.items() if e is None])
     else:
         L += [f"Every run covered {FIXED_DISTANCE_M:g} m.", ""]
     L += ["", "## Table X — energy saving of trotting against crawling, eq. (27) [%]", "",
@@ -384,6 +385,27 @@ def write_report(rows: list[dict], path: Path, quick: bool, duration_s: float, w
     text = "\n".join(L) + "\n"
     path.write_text(text)
     return text
+
+
+def crawl_veer_note(omegas_missing) -> list[str]:
+    """Why a crawl at 0 < omega_d < pi that did not cover the fixed distance veered: a paragraph (and a blank
+    line) if ``omegas_missing`` (the omega_d of the crawls without an energy) has such a crawl, else []."""
+    if not any(0.0 < w < math.pi for w in omegas_missing):
+        return []
+    return [
+        "Why the crawls at omega_d = pi/2 veer: their footfall pattern is not its own mirror image. FL+BR's "
+        "swing follows FR+BL's at once, FR+BL's follows FL+BR's after half a cycle with all four limbs down; "
+        "mirrored left-right that is the crawl of 3 pi/2, not a time shift of the crawl of pi/2 (the patterns "
+        "of 0 and pi are their own mirror images), so no symmetry keeps the crawl straight. The heading rate "
+        "is a bias of that pattern, not a straight crawl that is unstable in yaw: the mirrored crawl turns the "
+        "other way, a 1e-3 rad turn of the start pose does not change the rate, a 1/300 s time step keeps its "
+        "sign, and the MuJoCo engine turns the same way. Most of the heading change comes in the half cycle "
+        "after FR+BL land as FL+BR lift off, with no four-limb stance between: the robot rears and rolls on "
+        "one diagonal pair, a heel loses the floor, the swinging ones strike it and heels slide; its body does "
+        "not touch the floor. The figures: `benchmarks/crawl_yaw.py`, `ws/src/soft_quad_gait/README.md` (\"Why the "
+        "crawls at pi/2 veer\"). The fixed distance is measured along the initial heading, which a circling "
+        "gait leaves; the paper does not say how its crawls kept their heading, and steering them would make "
+        "them another gait, so these rows stay without an energy.", ""]
 
 
 def differences(by: dict, trot_e: dict, crawl_e: dict) -> list[str]:
