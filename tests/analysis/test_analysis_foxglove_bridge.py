@@ -2,9 +2,10 @@
 handshake (foxglove.websocket.v1 alone is refused by foxglove-sdk 0.30.3), channels for the graph's
 topics with their complete ros2msg schemas, CDR messages that deserialise to the values
 published, a late subscriber of robot_description gets it (transient-local), an abrupt
-disconnect and a bad client message (answered with a status) do not stop the bridge."""
+disconnect and a bad client message (answered with a status) do not stop the bridge.
+
+The client is tests/foxws.py (it sends again a subscription that foxglove-sdk's advertise race refused)."""
 import asyncio
-import json
 import re
 import struct
 import threading
@@ -14,50 +15,11 @@ import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+import foxws
 import sqtest
 
 pytestmark = pytest.mark.ros
 SDK = "foxglove.sdk.v1"
-
-
-async def _recv_json(ws, op, timeout=10.0, keep=None):
-    """The next text message with this op (binary and other ops are skipped, or kept in ``keep``)."""
-    end = time.monotonic() + timeout
-    while True:
-        m = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
-        if isinstance(m, str):
-            j = json.loads(m)
-            if j.get("op") == op:
-                return j
-            if keep is not None:
-                keep.append(j)
-
-
-async def _channels(ws, topics, timeout=20.0):
-    """topic -> advertised channel, until every one of ``topics`` is advertised."""
-    got = {}
-    end = time.monotonic() + timeout
-    while not set(topics) <= set(got):
-        adv = await _recv_json(ws, "advertise", timeout=end - time.monotonic())
-        for c in adv["channels"]:
-            got[c["topic"]] = c
-    return got
-
-
-_PENDING: dict = {}      # (connection, subscription id) -> messages received while waiting for another one
-
-
-async def _messages(ws, sub_id, n, timeout=20.0):
-    """n binary messageData payloads of subscription sub_id: (log_time_ns, cdr bytes)."""
-    end = time.monotonic() + timeout
-    while len(_PENDING.get((id(ws), sub_id), [])) < n:
-        m = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
-        if isinstance(m, bytes) and m[0] == 0x01:
-            sid, log_ns = struct.unpack_from("<IQ", m, 1)
-            _PENDING.setdefault((id(ws), sid), []).append((log_ns, m[13:]))
-    got = _PENDING[(id(ws), sub_id)]
-    out, got[:] = got[:n], got[n:]
-    return out
 
 
 def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
@@ -104,9 +66,9 @@ def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
             # the current protocol, also when a client offers the older one first
             async with websockets.connect(url, subprotocols=["foxglove.websocket.v1", SDK]) as ws:
                 assert ws.subprotocol == SDK
-                info = await _recv_json(ws, "serverInfo")
+                info = await foxws.recv_json(ws, "serverInfo")
                 assert info["name"] == "soft_quad"
-                ch = await _channels(ws, ["/odom", "/limb_curves", "/robot_description"])
+                ch = await foxws.channels(ws, ["/odom", "/limb_curves", "/robot_description"])
                 for topic, typ in (("/odom", "nav_msgs/msg/Odometry"),
                                    ("/limb_curves", "soft_quad_msgs/msg/LimbCurves"),
                                    ("/robot_description", "std_msgs/msg/String")):
@@ -115,10 +77,8 @@ def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
                     assert c["schema"] == msgdefs.full_definition(typ)
                 assert "MSG: geometry_msgs/msg/PoseWithCovariance" in ch["/odom"]["schema"]
                 assert "/parameter_events" not in ch and "/rosout" not in ch
-                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                    {"id": 1, "channelId": ch["/odom"]["id"]},
-                    {"id": 2, "channelId": ch["/robot_description"]["id"]}]}))
-                msgs = await _messages(ws, 1, 5)
+                await foxws.subscribe(ws, [(1, ch["/odom"]["id"]), (2, ch["/robot_description"]["id"])])
+                msgs = await foxws.messages(ws, 1, 5)
                 xs = []
                 for _t, raw in msgs:
                     o = deserialize_message(raw, Odometry)
@@ -127,35 +87,36 @@ def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
                     xs.append(o.pose.pose.position.x)
                 assert xs == sorted(xs) and len(set(xs)) == 5
                 # the description was published long before anyone subscribed: transient-local
-                (_t, raw), = await _messages(ws, 2, 1)
+                (_t, raw), = await foxws.messages(ws, 2, 1)
                 assert deserialize_message(raw, String).data == "<robot name='soft_quad'/>"
                 # a bad message: a status reply, and the connection keeps working
                 await ws.send("this is not json")
-                st = await _recv_json(ws, "status")
+                st = await foxws.recv_json(ws, "status")
                 assert st["level"] == 2 and "Invalid message" in st["message"]
-                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                    {"id": 3, "channelId": ch["/limb_curves"]["id"]}]}))
-                (_t, raw), = await _messages(ws, 3, 1)
+                await foxws.subscribe(ws, [(3, ch["/limb_curves"]["id"])])
+                (_t, raw), = await foxws.messages(ws, 3, 1)
                 assert list(deserialize_message(raw, LimbCurves).phi) == pytest.approx([0.5, 0.4, 0.3, 0.2, 0.1])
             # abrupt disconnect: the TCP connection dropped without a close handshake
             ws = await websockets.connect(url, subprotocols=[SDK])
-            ch = await _channels(ws, ["/odom"])
-            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": ch["/odom"]["id"]}]}))
-            await _messages(ws, 9, 2)
+            ch = await foxws.channels(ws, ["/odom"])
+            await foxws.subscribe(ws, [(9, ch["/odom"]["id"])])
+            await foxws.messages(ws, 9, 2)
             ws.transport.abort()
             await asyncio.sleep(0.5)
             # the bridge still serves a new client
             async with websockets.connect(url, subprotocols=[SDK]) as ws2:
-                ch = await _channels(ws2, ["/odom"])
-                await ws2.send(json.dumps({"op": "subscribe", "subscriptions": [
-                    {"id": 4, "channelId": ch["/odom"]["id"]}]}))
-                assert len(await _messages(ws2, 4, 3)) == 3
+                ch = await foxws.channels(ws2, ["/odom"])
+                await foxws.subscribe(ws2, [(4, ch["/odom"]["id"])])
+                assert len(await foxws.messages(ws2, 4, 3)) == 3
             # foxglove-sdk 0.30.3 does not speak the older subprotocol on its own
             with pytest.raises(websockets.exceptions.InvalidStatus):
                 async with websockets.connect(url, subprotocols=["foxglove.websocket.v1"]):
                     pass
 
-        asyncio.run(asyncio.wait_for(session(), 120))
+        try:
+            asyncio.run(asyncio.wait_for(session(), 120))
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}\nbridge log:\n{procs.output(bridge)}") from None
         assert bridge.poll() is None, procs.output(bridge)
     finally:
         stop.set()
@@ -206,7 +167,7 @@ def test_bridge_on_sim_time_sends_the_clock(ros_domain, rclpy_context, procs):
 
         async def session():
             async with websockets.connect(url, subprotocols=[SDK]) as ws:
-                info = await _recv_json(ws, "serverInfo")
+                info = await foxws.recv_json(ws, "serverInfo")
                 assert "time" in info["capabilities"]
                 times = []
                 while len(times) < 5:
@@ -220,5 +181,52 @@ def test_bridge_on_sim_time_sends_the_clock(ros_domain, rclpy_context, procs):
     finally:
         stop.set()
         th.join(5)
+        node.destroy_node()
+        assert procs.stop(bridge) == 0, procs.output(bridge)
+
+
+def test_bridge_subscribed_before_the_publisher_still_gets_the_latched_description(ros_domain, rclpy_context,
+                                                                                    procs):
+    """A client subscribes to robot_description while the graph knows only a reader of it; the
+    transient-local publisher comes later: the bridge re-matches its QoS at the next discovery
+    poll and the client gets the description."""
+    import websockets
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    node = rclpy.create_node("fox_late", context=rclpy_context)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, "robot_description", lambda _m: None, latched)   # the topic exists, no publisher
+    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
+                          "-p", "port:=0", "-p", "discovery_period_s:=0.2"])
+    try:
+        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
+            procs.output(bridge)
+        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
+
+        def bridge_sub():
+            subs = [i for i in node.get_subscriptions_info_by_topic("/robot_description")
+                    if i.node_name == "foxglove_bridge"]
+            return subs[0].qos_profile if len(subs) == 1 else None
+
+        async def session():
+            async with websockets.connect(url, subprotocols=[SDK]) as ws:
+                ch = await foxws.channels(ws, ["/robot_description"])
+                await foxws.subscribe(ws, [(1, ch["/robot_description"]["id"])])
+                await asyncio.sleep(1.0)             # the bridge's subscription exists, made with no publisher known
+                pub = node.create_publisher(String, "robot_description", latched)
+                pub.publish(String(data="<robot name='late'/>"))
+                (_t, raw), = await foxws.messages(ws, 1, 1)
+                # the bridge's subscription, made best-effort volatile with no publisher known, is now latched
+                assert sqtest.wait_for(lambda: (q := bridge_sub()) is not None
+                                       and q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                       and q.reliability == ReliabilityPolicy.RELIABLE, timeout=10)
+                return deserialize_message(raw, String).data
+        try:
+            assert asyncio.run(asyncio.wait_for(session(), 60)) == "<robot name='late'/>"
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}\nbridge log:\n{procs.output(bridge)}") from None
+
+    finally:
         node.destroy_node()
         assert procs.stop(bridge) == 0, procs.output(bridge)

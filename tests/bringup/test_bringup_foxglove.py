@@ -2,17 +2,17 @@
 client there sees the graph's topics (robot model included) and receives /tf of the moving robot
 as CDR that deserialises to 42 link transforms."""
 import asyncio
-import json
 import os
 import re
 import signal
 import socket
-import struct
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
+
+import foxws
 
 REPO = Path(__file__).resolve().parents[2]
 RUN = REPO / "scripts" / "run.sh"
@@ -58,26 +58,14 @@ def test_run_sh_foxglove_serves_the_live_graph(ros_domain, tmp_path):
                 except OSError:
                     await asyncio.sleep(0.2)
             async with ws:
-                channels = {}
-                t_end = time.monotonic() + 60
-                while not GRAPH_TOPICS <= set(channels) and time.monotonic() < t_end:
-                    raw = await asyncio.wait_for(ws.recv(), 60)
-                    if isinstance(raw, bytes):   # binary frames (the sim-time broadcast) carry no advertise
-                        continue
-                    m = json.loads(raw)
-                    if m["op"] == "advertise":
-                        channels.update({c["topic"]: c for c in m["channels"]})
-                assert GRAPH_TOPICS <= set(channels), sorted(GRAPH_TOPICS - set(channels))
+                channels = await foxws.channels(ws, GRAPH_TOPICS, timeout=60)   # binary frames skipped
                 assert channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
-                sub = {"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channels["/tf"]["id"]}]}
-                await ws.send(json.dumps(sub))
+                await foxws.subscribe(ws, [(1, channels["/tf"]["id"])])
                 xs = []
-                while len(xs) < 20:
-                    m = await asyncio.wait_for(ws.recv(), 30)
-                    if isinstance(m, bytes) and m[0] == 1 and struct.unpack_from("<I", m, 1)[0] == 1:
-                        tf = deserialize_message(m[13:], TFMessage)
-                        assert len(tf.transforms) == 42 and tf.transforms[0].child_frame_id == "base_link"
-                        xs.append(tf.transforms[0].transform.translation.x)
+                for _t, raw in await foxws.messages(ws, 1, 20, timeout=60):
+                    tf = deserialize_message(raw, TFMessage)
+                    assert len(tf.transforms) == 42 and tf.transforms[0].child_frame_id == "base_link"
+                    xs.append(tf.transforms[0].transform.translation.x)
                 return xs
         xs = asyncio.run(asyncio.wait_for(client(), 200))
         assert xs[-1] != xs[0]          # the robot moves

@@ -17,7 +17,10 @@ nothing is decoded) exists only while at least one client subscribes to the
 channel, so an idle bridge costs the graph nothing but the discovery poll.
 Subscriptions match the publishers' QoS as the recorder does (transient-local
 where every publisher offers it, so ``robot_description`` reaches a client
-that subscribes late). Messages carry the node clock's time (sim time with
+that subscribes late). The match is re-checked at every discovery poll: a
+subscription made before its publishers were known (or while a stopped
+process's publisher was still in the graph) is made again once the offered
+QoS calls for another one, so a late description still arrives. Messages carry the node clock's time (sim time with
 ``use_sim_time``); with ``use_sim_time`` the server also advertises the
 ``time`` capability and sends the ``/clock`` time to the clients (at most every
 ``TIME_PERIOD_S`` of sim time), so Foxglove's timeline follows the sim, as with
@@ -38,7 +41,7 @@ import threading
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from soft_quad_core.rosnode import declare, run_node
 
@@ -99,6 +102,7 @@ class FoxgloveBridge(Node):
         self.channels: dict[str, object] = {}       # topic -> foxglove.Channel
         self.types: dict[str, str] = {}
         self.subs: dict[str, object] = {}
+        self.sub_qos: dict[str, tuple] = {}         # topic -> (reliable, transient-local) it was made with
         self.skipped: dict[str, str] = {}
         self.listener = _Listener()
         host = str(p('host').value)
@@ -149,6 +153,10 @@ class FoxgloveBridge(Node):
             self.channels[name] = f.Channel(name, message_encoding='cdr', context=self.fox_context,
                                             schema=f.Schema(name=schema_name, encoding='ros2msg', data=schema))
             self.types[name] = types[0]
+        for topic in list(self.subs):
+            if self._offered_qos(topic)[1] != self.sub_qos.get(topic):
+                self.destroy_subscription(self.subs.pop(topic))
+                self._subscribe(topic)
 
     def _on_clock(self, data: bytes) -> None:
         """/clock (serialised rosgraph_msgs/Clock: CDR header, int32 sec, uint32 nanosec) -> the clients' time."""
@@ -173,10 +181,20 @@ class FoxgloveBridge(Node):
                 self._subscribe(topic)
         for topic in set(self.subs) - active:
             self.destroy_subscription(self.subs.pop(topic))
+            self.sub_qos.pop(topic, None)
+
+    def _offered_qos(self, topic: str):
+        """(subscription QoS for the topic's publishers now, its (reliable, transient-local) key)."""
+        try:
+            pubs = self.get_publishers_info_by_topic(topic)
+        except Exception:  # noqa: BLE001 - context going down
+            pubs = []
+        qos = adapt_qos([pi.qos_profile for pi in pubs], self.queue_depth)
+        return qos, (qos.reliability == ReliabilityPolicy.RELIABLE,
+                     qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
 
     def _subscribe(self, topic: str) -> None:
-        pubs = self.get_publishers_info_by_topic(topic)
-        qos = adapt_qos([pi.qos_profile for pi in pubs], self.queue_depth)
+        qos, self.sub_qos[topic] = self._offered_qos(topic)
         channel = self.channels[topic]
         clock = self.get_clock()
 
