@@ -22,6 +22,17 @@ pytestmark = pytest.mark.ros
 SDK = "foxglove.sdk.v1"
 
 
+def _start_bridge(procs, *params):
+    """A foxglove_bridge on a free port with these ``name:=value`` parameters: (process, ws:// url)."""
+    args = [sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args", "-p", "port:=0"]
+    for prm in params:
+        args += ["-p", prm]
+    bridge = procs.spawn(args)
+    assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
+        procs.output(bridge)
+    return bridge, re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
+
+
 def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
     import websockets
     from nav_msgs.msg import Odometry
@@ -55,12 +66,8 @@ def test_bridge_over_websockets(ros_domain, rclpy_context, procs):
             time.sleep(0.02)
     th = threading.Thread(target=publish, daemon=True)
     th.start()
-    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
-                          "-p", "port:=0", "-p", "discovery_period_s:=0.2"])
+    bridge, url = _start_bridge(procs, "discovery_period_s:=0.2")
     try:
-        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
-            procs.output(bridge)
-        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
 
         async def session():
             # the current protocol, also when a client offers the older one first
@@ -158,12 +165,8 @@ def test_bridge_on_sim_time_sends_the_clock(ros_domain, rclpy_context, procs):
             time.sleep(0.01)
     th = threading.Thread(target=publish, daemon=True)
     th.start()
-    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
-                          "-p", "port:=0", "-p", "use_sim_time:=true"])
+    bridge, url = _start_bridge(procs, "use_sim_time:=true")
     try:
-        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
-            procs.output(bridge)
-        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
 
         async def session():
             async with websockets.connect(url, subprotocols=[SDK]) as ws:
@@ -197,12 +200,8 @@ def test_bridge_subscribed_before_the_publisher_still_gets_the_latched_descripti
     node = rclpy.create_node("fox_late", context=rclpy_context)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(String, "robot_description", lambda _m: None, latched)   # the topic exists, no publisher
-    bridge = procs.spawn([sqtest.ws_exe("soft_quad_analysis", "foxglove_bridge"), "--ros-args",
-                          "-p", "port:=0", "-p", "discovery_period_s:=0.2"])
+    bridge, url = _start_bridge(procs, "discovery_period_s:=0.2")
     try:
-        assert sqtest.wait_for(lambda: "Foxglove WebSocket server on ws://" in procs.output(bridge), timeout=30), \
-            procs.output(bridge)
-        url = re.search(r"(ws://127\.0\.0\.1:\d+)", procs.output(bridge)).group(1)
 
         def bridge_sub():
             subs = [i for i in node.get_subscriptions_info_by_topic("/robot_description")
