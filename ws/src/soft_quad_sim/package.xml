@@ -28,6 +28,8 @@
   <exec_depend>python3-mujoco-pip</exec_depend>
   <!-- video/GIF recording (sim node record_path) -->
   <exec_depend>python3-imageio-pip</exec_depend>
+  <!-- the GIF of a replay (soft_quad_sim.replay), written with Pillow -->
+  <exec_depend>python3-pillow-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yourdfpy-pip</test_depend>
