@@ -14,7 +14,12 @@ Subscribes ``limb_curves`` (soft_quad_msgs/LimbCurves). Publishes ``/clock``
 every physics step) and whenever the sim waits for a command, and every
 ``state_every_n_steps`` steps ``odom`` (nav_msgs/Odometry, odom -> base_link,
 REP-105; twist in base_link), ``joint_states`` (sensor_msgs/JointState) and
-``foot_contacts`` (soft_quad_msgs/FootContacts).
+``foot_contacts`` (soft_quad_msgs/FootContacts), written into CDR templates
+(:class:`soft_quad_core.cdr.CdrTemplate`, no message objects). With
+``state_with_clock`` (the graph's setting) those and ``/tf`` are held and
+published in one burst just before the next ``/clock``, each with its own
+step's stamp: every subscriber wakes once per clock period instead of once
+per message.
 
 Robot model for RViz and Foxglove: ``robot_description`` (std_msgs/String,
 reliable, transient-local, depth 1, as robot_state_publisher offers it), the
