@@ -134,6 +134,28 @@ def test_position_mode_holds_pose_below_eq9_cap_and_yields_above(engine):
     assert phi_yield > 0.9 + 0.5
 
 
+def test_mujoco_servo_rows_track_a_small_step_without_extra_dofs():
+    """MuJoCo's own numerics: the position servos are friction-loss rows on the 40 joints themselves
+    (no degrees of freedom beyond the robot's 6 + 40) whose reference the engine shifts to the
+    motor's velocity v* each step; in free fall, a small step command (far below the cap) is
+    tracked to within 1 % in 5 steps and 0.01 % in 24 (measured 0.8 % and 0.0002 %)."""
+    sim = make_engine(SimConfig(engine="mujoco", gravity_mps2=0.0))
+    try:
+        assert sim._m.nv == 6 + 40 and sim._m.nu == 0 and sim._m.ntendon == 0
+        theta, phi = sim.commanded_curves
+        sim.reset(theta, phi, base_height_m=0.5)
+        q0 = sim.joint_states()[1]
+        sim.set_curves(theta, phi + 0.002)
+        u = sim.commanded_joint_targets
+        step = np.abs(u - q0).max()
+        sim.step(5)
+        assert np.abs(sim.joint_states()[1] - u).max() < 0.01 * step
+        sim.step(19)
+        assert np.abs(sim.joint_states()[1] - u).max() < 1e-4 * step
+    finally:
+        sim.close()
+
+
 @pytest.mark.parametrize("mode", ["position", "spring"])
 def test_stands_and_settles(mode, engine):
     sim = make_engine(SimConfig(control_mode=mode, engine=engine))

@@ -41,16 +41,17 @@ Actuation (``control_mode``):
   before the solve and would need a stiffness that 19 g discs at dt = 1/240 s
   cannot take under a 3.7 N*m clamp (measured: a clamped PD servo with
   kp >= 50 N*m/rad blows up on a step command; one stable at this dt is
-  10-20x softer than the motors). So every joint gets a *drive hinge*: a body
-  of its own in the world (rotational inertia 10 kg*m^2, no geometry), whose
-  velocity the engine sets to v* before each step, and a fixed tendon
-  (joint - drive) with friction loss = the eq. (9) cap. MuJoCo's friction loss
-  is a velocity-level constraint row with a bounded force, solved with the
-  contacts: it drives the tendon's velocity (joint - drive) to zero, i.e. the
-  joint's to v*, with at most K_b phi_max. The row's impedance
-  (``mujoco_servo_impedance``, 0.99: the share of the velocity error removed
-  per step) and time constant 2 dt (the shortest MuJoCo resolves) make it as
-  stiff as the solver allows.
+  10-20x softer than the motors). So every joint gets a friction loss = the
+  eq. (9) cap (``frictionloss``): MuJoCo's friction loss is a velocity-level
+  constraint row with a bounded force, solved with the contacts, whose
+  reference acceleration is aref = -B qdot (it asks for qdot = 0). Before
+  each solve the engine shifts that reference by B v*
+  (:meth:`soft_quad_sim.mujoco_engine.MuJoCoSim._advance_servo`, between
+  ``mj_step1`` and ``mj_step2``), so each row asks for the joint velocity v*
+  with at most K_b phi_max: the motor's row, with no extra degrees of
+  freedom. The row's impedance (``mujoco_servo_impedance``, 0.99: the share
+  of the velocity error removed per step) and time constant 2 dt (the
+  shortest MuJoCo resolves) make it as stiff as the solver allows.
 * ``spring``: one ``general`` actuator per joint, tau = k (u - q) - c qdot
   with k = K_b / w_k, c = C_b / w_k and no force limit: eq. (9) distributed
   over the joints, as in the PyBullet spring mode (MuJoCo integrates the
@@ -58,8 +59,11 @@ Actuation (``control_mode``):
   the target through a first-order filter (``filterexact``, applied before
   the force: ``actearly``), the PyBullet engine's exact discretisation.
 
-Solver: ``implicitfast`` integration, Newton solver (100 iterations at most,
-tolerance 1e-8), soft contacts with time constant
+Solver: Newton (100 iterations at most, tolerance 1e-8); integration
+semi-implicit Euler in position mode (no joint damping and no actuators
+there, so ``implicitfast`` would solve the same equations with one more
+factorisation) with sparse constraint Jacobians, ``implicitfast`` in spring
+mode (implicit damping); soft contacts with time constant
 ``mujoco_contact_timeconst_s`` and damping ratio 1 (critically damped, no
 bounce, so ``restitution`` must be 0 for this engine).
 """
@@ -74,9 +78,6 @@ from .config import SimConfig
 #: collision bits: robot geoms (contype 2, conaffinity 1) touch the floor (1, 2), not each other
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1
 FLOOR_CONTYPE, FLOOR_CONAFFINITY = 1, 2
-#: rotational inertia of each drive hinge [kg*m^2]: 10 kg*m^2 takes < 0.3 % of a servo row's correction
-#: (a limb in stance about its base joint: ~0.03 kg*m^2) and keeps the solver's scaling sane
-DRIVE_INERTIA = 10.0
 #: Newton solver settings
 SOLVER_ITERATIONS = 100
 SOLVER_TOLERANCE = 1e-8
@@ -98,11 +99,6 @@ def tree_order(names: list[str]) -> list[str]:
     """Joint names (module-major, FR..B) in the order of the MJCF body tree."""
     n = len(names) // 5
     return [names[j * n + k] for j in TREE_ORDER for k in range(n)]
-
-
-def drive_name(joint: str) -> str:
-    """Name of the drive hinge (body, joint) and servo tendon of a joint (position mode)."""
-    return f"servo_{joint}"
 
 
 def spring_gains(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -173,13 +169,21 @@ def build_mjcf(cfg: SimConfig) -> str:
     i_t = s * md * (3 * r * r + seg * seg) / 12.0
     i_a = s * md * r * r / 2.0
     coll = f'contype="{ROBOT_CONTYPE}" conaffinity="{ROBOT_CONAFFINITY}"'
+    servo = ""
+    # position mode: no joint damping and no actuators, so implicitfast would solve the same equations
+    # as semi-implicit Euler with an extra factorisation; sparse constraint Jacobians (measured faster)
+    integrator, jacobian = ("Euler", "sparse") if cfg.control_mode == "position" else ("implicitfast", "auto")
+    if cfg.control_mode == "position":
+        imp = cfg.mujoco_servo_impedance
+        servo = (f' frictionloss="{cfg.motor_torque_limit_nm:.9g}" solreffriction="{2 * cfg.time_step_s:.9g} 1" '
+                 f'solimpfriction="{imp:.9g} {imp:.9g} 0.001"')
     out = [
         '<mujoco model="soft_quad">',
         '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
         f'  <option timestep="{cfg.time_step_s:.12g}" gravity="0 0 {-cfg.gravity_mps2:.9g}" '
-        f'integrator="implicitfast" cone="elliptic" solver="Newton" '
+        f'integrator="{integrator}" cone="elliptic" solver="Newton" jacobian="{jacobian}" '
         f'iterations="{SOLVER_ITERATIONS}" tolerance="{SOLVER_TOLERANCE:g}">',
-        # one constraint island anyway (the servo tendons tie every drive to the robot): skip the search
+        # the robot is one kinematic tree: one constraint island anyway, skip the search
         '    <flag island="disable"/>',
         '  </option>',
         '  <visual><global offwidth="1280" offheight="960"/><quality shadowsize="0"/>'
@@ -219,7 +223,7 @@ def build_mjcf(cfg: SimConfig) -> str:
             where = f'pos="{_f(pos)}" quat="{_quat(R)}"' if k == 0 else f'pos="0 0 {seg:.9g}"'
             lines.append(f'{ind}<body name="{name}_disc{k}" {where}>')
             axis = "1 0 0" if a == "x" else "0 1 0"
-            lines.append(f'{ind}  <joint name="{name}_j{k}_{a}" type="hinge" axis="{axis}"/>')
+            lines.append(f'{ind}  <joint name="{name}_j{k}_{a}" type="hinge" axis="{axis}"{servo}/>')
             lines.append(f"{ind}  {inertial}")
             lines.append(f'{ind}  <geom type="cylinder" pos="0 0 {seg / 2:.9g}" size="{r:.9g} {seg * 0.95 / 2:.9g}" '
                          f'material="{mat}" group="1"/>')
@@ -256,22 +260,8 @@ def build_mjcf(cfg: SimConfig) -> str:
     out.append("    </body>")
 
     names = M.joint_names(cfg)
-    if cfg.control_mode == "position":
-        inertia = _f((DRIVE_INERTIA,) * 3)
-        for jn in tree_order(names):       # the drives' dofs then follow the joints' in the same order
-            out.append(f'    <body name="{drive_name(jn)}" pos="0 0 -1"><joint name="{drive_name(jn)}" '
-                       f'type="hinge" axis="0 0 1"/><inertial pos="0 0 0" mass="1" diaginertia="{inertia}"/></body>')
     out.append("  </worldbody>")
-    if cfg.control_mode == "position":
-        cap = cfg.motor_torque_limit_nm
-        imp = cfg.mujoco_servo_impedance
-        out.append("  <tendon>")
-        for jn in names:
-            out.append(f'    <fixed name="{drive_name(jn)}" frictionloss="{cap:.9g}" '
-                       f'solreffriction="{2 * cfg.time_step_s:.9g} 1" solimpfriction="{imp:.9g} {imp:.9g} 0.001">'
-                       f'<joint joint="{jn}" coef="1"/><joint joint="{drive_name(jn)}" coef="-1"/></fixed>')
-        out.append("  </tendon>")
-    else:
+    if cfg.control_mode == "spring":
         k, c = spring_gains(cfg)
         lag = cfg.actuator_lag_s
         dyn = f'dyntype="filterexact" dynprm="{lag:.9g}" actearly="true"' if lag > 0 else 'dyntype="none"'

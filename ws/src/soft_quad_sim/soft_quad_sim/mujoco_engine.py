@@ -3,7 +3,8 @@
 Implements :class:`soft_quad_sim.engine.SimEngine` on the MJCF of
 :func:`soft_quad_sim.mjcf.build_mjcf` (same discs, masses, inertias, joint
 frames and axes, collision shapes, friction and time step as the URDF; the
-position motors rebuilt as bounded velocity-level constraint rows; see there).
+position motors rebuilt as bounded velocity-level constraint rows on the
+joints; see there).
 Selected by ``SimConfig.engine = "mujoco"``.
 
 Where the two engines cannot mean the same thing, and the setting chosen:
@@ -20,7 +21,7 @@ Where the two engines cannot mean the same thing, and the setting chosen:
   at 10 iterations the left-right symmetry breaks slightly) and exactly
   (positionGain 1: the whole error in one step), MuJoCo to tolerance with a
   soft row that removes ``mujoco_servo_impedance`` = 99 % of the velocity
-  error per step, and 0.3 % of it goes into the drive hinge.
+  error per step.
 * **Damping (spring mode).** MuJoCo integrates the joint damping implicitly,
   PyBullet explicitly.
 * ``solver_iterations`` is a Bullet setting and not used here; the
@@ -32,8 +33,10 @@ Where the two engines cannot mean the same thing, and the setting chosen:
   normal gaits no joint comes near it; it bounds a limb that a load above the
   cap keeps spinning.
 
-Speed: one ``mj_step`` per physics step with the drive velocities (or
-``data.ctrl``) written into views of MjData and the speed clip in place, no
+Speed: per physics step, in position mode, ``mj_step1``, the servo rows'
+reference shifted in place (:meth:`MuJoCoSim._advance_servo`), ``mj_step2``;
+in spring mode one ``mj_step`` with ``data.ctrl`` written. The drive
+velocities and the joint speed clip work on views of MjData, with no
 allocation per step. The drive velocities depend on the joint angles of the
 step, so even held targets cannot use ``mj_step(model, data, nstep)``. MuJoCo
 resets the state silently when its accelerations blow up; the engine checks
@@ -58,7 +61,7 @@ import numpy as np
 from . import model as M
 from .config import SimConfig
 from .engine import SimEngine, SimError, SimSample, check_render_size
-from .mjcf import build_mjcf, drive_name
+from .mjcf import build_mjcf
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
@@ -76,6 +79,9 @@ def _keep_warning(text: str) -> None:
 if mujoco.get_mju_user_warning() is None:
     mujoco.set_mju_user_warning(_keep_warning)
 
+#: qpos indices of the free joint's quaternion in (x, y, z, w) order (MuJoCo stores w, x, y, z)
+_XYZW = np.array([4, 5, 6, 3])
+
 _MODEL_CACHE: dict[str, mujoco.MjModel] = {}
 #: numpy's clip ufunc (np.clip adds a Python wrapper per call; the same operation)
 _clip = np._core.umath.clip if hasattr(np, "_core") else np.core.umath.clip
@@ -86,8 +92,8 @@ _clip = np._core.umath.clip if hasattr(np, "_core") else np.core.umath.clip
 MAX_JOINT_VELOCITY_RADPS = 100.0
 
 #: MuJoCo warnings that mean the state is invalid (MuJoCo resets the data on them)
-_BAD_WARNING_INDEX = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
-                               int(mujoco.mjtWarning.mjWARN_BADQVEL)])
+_BAD_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                 int(mujoco.mjtWarning.mjWARN_BADQVEL))
 
 
 def compiled_model(cfg: SimConfig) -> mujoco.MjModel:
@@ -142,18 +148,18 @@ class MuJoCoSim(SimEngine):
         if sorted(int(m.jnt_dofadr[j]) for j in jid) != list(range(6, 6 + nj)):
             raise RuntimeError("unexpected dof layout of the MJCF joints")
         self._v_tree = d.qvel[6:6 + nj]           # the 40 joints' velocities (tree order)
+        self._qpos, self._qvel = d.qpos, d.qvel   # views of MjData (fixed size: they stay valid)
+        self._warning_number = d.warning.number
         self._position_mode = cfg.control_mode == "position"
         if self._position_mode:
-            # the joints are dofs 6..45 in tree order (FR, FL, B, BL, BR), their drive hinges dofs
-            # 46..85 in the same order: the per-step update works on contiguous views of MjData
+            # the joints are dofs 6..45 in tree order (FR, FL, B, BL, BR); each has a friction-loss row
+            # (the servo), and MuJoCo puts those rows first, in dof order: rows 0..39 (checked below)
             tree = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(1, nj + 1)]
-            drives = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, drive_name(t)) for t in tree]
-            if ([int(m.jnt_dofadr[j]) for j in range(1, nj + 1)] != list(range(6, 6 + nj))
-                    or [int(m.jnt_dofadr[j]) for j in drives] != list(range(6 + nj, 6 + 2 * nj))):
-                raise RuntimeError("unexpected dof layout of the MJCF joints and their drive hinges")
+            if [int(m.jnt_dofadr[j]) for j in range(1, nj + 1)] != list(range(6, 6 + nj)):
+                raise RuntimeError("unexpected dof layout of the MJCF joints")
             self._to_tree = np.array([names.index(t) for t in tree])
-            self._drive_vel = d.qvel[6 + nj:6 + 2 * nj]
             self._q_tree = d.qpos[7:7 + nj]
+            self._drive = np.zeros(nj)         # v* of the step, tree order
             self._tmp = np.zeros(nj)
             self._pgain = float(cfg.position_gain) / self.time_step_s
             self._vgain = 1.0 - float(cfg.velocity_gain)
@@ -163,6 +169,15 @@ class MuJoCoSim(SimEngine):
         if self.gui:
             self._open_viewer()
         self.reset()
+        if self._position_mode:
+            # damping B of the servo rows' reference acceleration aref = -B (qdot - v*): MuJoCo's
+            # aref = -B qdot of a friction-loss row (B from its solref / solimp, the same every step)
+            if not ((d.efc_type[:nj] == int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)).all()
+                    and (d.efc_id[:nj] == np.arange(6, 6 + nj)).all()):
+                raise RuntimeError("the servo rows are not the first constraint rows in dof order")
+            self._servo_b = d.efc_KBIP[:nj, 1].copy()
+        elif [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, nm) for nm in names] != list(range(nj)):
+            raise RuntimeError("MJCF actuators are not in joint-name order")
 
     # -- SimEngine: commands and stepping -------------------------------------------
     def _reset_pose(self, q, clearance_m) -> None:
@@ -203,31 +218,37 @@ class MuJoCoSim(SimEngine):
             self._advance_servo(n, q_block)
         else:
             self._advance_actuators(n, q_block)
-        d = self._d
-        w = d.warning.number
-        if w[_BAD_WARNING_INDEX].any() or not math.isfinite(d.qvel[0] + d.qvel[3] + d.qpos[2]):
+        w, qp, qv = self._warning_number, self._qpos, self._qvel
+        i, j, k = _BAD_WARNINGS
+        if w[i] or w[j] or w[k] or not math.isfinite(qv[0] + qv[3] + qp[2]):
             w[:] = 0
             raise SimError(f"MuJoCo state became invalid ({_LAST_WARNING[0] or 'NaN'})")
         if self._viewer is not None:
             self._sync_viewer()
 
     def _advance_servo(self, n: int, q_block) -> None:
-        """Position mode: before each step, the drive velocities v* = pg (u - q) + (1 - velocity_gain) qdot."""
+        """Position mode, per step: the drive velocity v* = pg (u - q) + (1 - velocity_gain) qdot,
+        clipped at the joint speed limit; mj_step1 (positions, velocities, constraint rows); the servo
+        rows' reference acceleration aref = -B qdot shifted by B v*, so that each row asks for
+        qdot = v*; mj_step2 (the solve with the contacts, integration); the joint speed clip."""
         m, d = self._m, self._d
-        step = mujoco.mj_step
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         a = self._lag_alpha
-        drive, q, v, tmp, applied = self._drive_vel, self._q_tree, self._v_tree, self._tmp, self._applied
+        drive, q, v, tmp, applied, b = self._drive, self._q_tree, self._v_tree, self._tmp, self._applied, self._servo_b
+        nj = drive.shape[0]
         pg, vg, vmax = self._pgain, self._vgain, MAX_JOINT_VELOCITY_RADPS
         subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip
         rows = None if q_block is None else q_block[:, self._to_tree]
-        held = self._cmd[self._to_tree]
+        u = self._cmd[self._to_tree] if rows is None else None
         lag = a < 1.0
-        u = held
+        xfrc = self._xfrc_set
         for i in range(n):
             if rows is not None:
                 u = rows[i]
             if lag:
-                applied += a * (u - applied)
+                subtract(u, applied, out=tmp)
+                multiply(tmp, a, out=tmp)
+                add(applied, tmp, out=applied)
                 subtract(applied, q, out=drive)
             else:
                 subtract(u, q, out=drive)
@@ -236,10 +257,15 @@ class MuJoCoSim(SimEngine):
                 multiply(v, vg, out=tmp)
                 add(drive, tmp, out=drive)
             clip(drive, -vmax, vmax, out=drive)
-            step(m, d)
+            step1(m, d)
+            aref = d.efc_aref[:nj]
+            multiply(drive, b, out=tmp)
+            add(aref, tmp, out=aref)
+            step2(m, d)
             clip(v, -vmax, vmax, out=v)
-            if self._xfrc_set:
+            if xfrc:
                 self._clear_xfrc()
+                xfrc = False
         if not lag and n > 0:
             applied[:] = u          # the targets in force (a lag would start from them)
 
@@ -326,13 +352,12 @@ class MuJoCoSim(SimEngine):
 
     def sample(self) -> SimSample:
         d = self._d
-        self._kinematics()
-        q = d.qpos
+        mujoco.mj_kinematics(self._m, d)
+        q = self._qpos
         contacts = self._contacts()
         contact, force = self.foot_contacts(contacts)
-        return SimSample(self.time_s, q[0:3].copy(), np.array([q[4], q[5], q[6], q[3]]), d.qvel[0:3].copy(),
-                         d.xpos[self._back].copy(), contact, force, d.site_xpos[self._heel_sites].copy(),
-                         self.body_contact(contacts))
+        return SimSample(self.time_s, q[0:3].copy(), q[_XYZW], self._qvel[0:3].copy(), d.xpos[self._back].copy(),
+                         contact, force, d.site_xpos[self._heel_sites], self.body_contact(contacts))
 
     # -- rendering -------------------------------------------------------------------
     def render_rgb(self, width: int = 320, height: int = 240) -> np.ndarray:

@@ -385,51 +385,59 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     if str(getattr(plan.gait.params, "gait", "")) == "crawl":
         fall_h = -math.inf      # a crawl rests on its belly by design: only the tilt criterion applies
     n_gait, every, q_cmd = plan.n_gait, plan.sample_steps, plan.q_cmd
-    cols = {k: [] for k in ("t", "centre", "yaw", "roll", "pitch", "height", "contact", "force", "heel", "body",
-                            "base")}
+    # per sample: gait time, base_link and back coupler positions, yaw (unwrapped), roll, pitch, body
+    # height, contacts, forces, heels, body contact; the body centre follows from the positions at the end
+    t_l, pos_l, back_l, yaw_l, roll_l, pitch_l, h_l, contact_l, force_l, heel_l, body_l = ([] for _ in range(11))
     outcome, msg, fell_t = "ok", "", None
     yaw_unwrapped = prev_yaw = None
     terrain = cfg.terrain
     level = terrain.kind == "flat"
+    slope = terrain.kind == "slope"
+    tilt_max = cfg.fall_tilt_rad
+    two_pi, pi = 2 * math.pi, math.pi
     # orientation relative to the ground plane: conj(tilt) * q
     tx, ty, tz, tw = terrain.tilt_quaternion()
+    step = sim.step_joint_targets
     k = 0
     while True:
         s = sim.sample()
         pos, orn, back = s.base_position, s.base_orientation, s.back_coupler_position
-        if not math.isfinite(float(pos.sum() + orn.sum() + back.sum())):
+        px, py, pz = pos.tolist()
+        o = orn.tolist()
+        bx, by, bz = back.tolist()
+        if not math.isfinite(px + py + pz + o[0] + o[1] + o[2] + o[3] + bx + by + bz):
             outcome, msg = "unstable", f"NaN state at t = {k * dt:.3f} s"
             break
-        lin = s.base_linear_velocity
-        speed = math.sqrt(float(lin @ lin))
-        if speed > MAX_SPEED_MPS or pos[2] > MAX_HEIGHT_M:
-            outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pos[2]:.2f} m)"
+        lx, ly, lz = s.base_linear_velocity.tolist()
+        speed = math.sqrt(lx * lx + ly * ly + lz * lz)
+        if speed > MAX_SPEED_MPS or pz > MAX_HEIGHT_M:
+            outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pz:.2f} m)"
             break
-        yaw, roll, pitch = yaw_roll_pitch(orn)
-        if terrain.kind == "slope":
-            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), orn))
+        yaw, roll, pitch = yaw_roll_pitch(o)
+        if slope:
+            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), o))
         if prev_yaw is None:
             yaw_unwrapped = yaw
         else:
-            yaw_unwrapped += (yaw - prev_yaw + math.pi) % (2 * math.pi) - math.pi
+            yaw_unwrapped += (yaw - prev_yaw + pi) % two_pi - pi
         prev_yaw = yaw
         if level:
-            h = min(pos[2], back[2])
+            h = min(pz, bz)
         else:
-            g = terrain.height(np.array([pos[0], back[0]]), np.array([pos[1], back[1]]))
-            h = min(pos[2] - g[0], back[2] - g[1])
-        cols["t"].append(k * dt)
-        cols["centre"].append(0.5 * (pos + back))
-        cols["base"].append(np.array(pos, dtype=float))
-        cols["yaw"].append(yaw_unwrapped)
-        cols["roll"].append(roll)
-        cols["pitch"].append(pitch)
-        cols["height"].append(h)
-        cols["contact"].append(s.foot_contact)
-        cols["force"].append(s.foot_force)
-        cols["heel"].append(s.heel_positions)
-        cols["body"].append(s.body_contact)
-        if fell_t is None and (abs(roll) > cfg.fall_tilt_rad or abs(pitch) > cfg.fall_tilt_rad or h < fall_h):
+            g = terrain.height(np.array([px, bx]), np.array([py, by]))
+            h = min(pz - g[0], bz - g[1])
+        t_l.append(k * dt)
+        pos_l.append(pos)
+        back_l.append(back)
+        yaw_l.append(yaw_unwrapped)
+        roll_l.append(roll)
+        pitch_l.append(pitch)
+        h_l.append(h)
+        contact_l.append(s.foot_contact)
+        force_l.append(s.foot_force)
+        heel_l.append(s.heel_positions)
+        body_l.append(s.body_contact)
+        if fell_t is None and (abs(roll) > tilt_max or abs(pitch) > tilt_max or h < fall_h):
             fell_t = k * dt
             if stop_on_fall:
                 outcome = "fell"
@@ -440,19 +448,20 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
             break
         m = min(every, n_gait - k)
         try:
-            sim.step_joint_targets(q_cmd[k:k + m])
+            step(q_cmd[k:k + m])
         except SimError as e:
             outcome, msg = "unstable", str(e)
             break
         k += m
     if outcome == "ok" and fell_t is not None:
         outcome, msg = "fell", f"fell at t = {fell_t:.2f} s"
-    if not cols["t"]:
+    if not t_l:
         return Trajectory.empty(), outcome, msg, fell_t
-    traj = Trajectory(np.array(cols["t"]), np.array(cols["centre"]), np.array(cols["yaw"]),
-                      np.array(cols["roll"]), np.array(cols["pitch"]), np.array(cols["height"]),
-                      np.array(cols["contact"], dtype=bool), np.array(cols["force"]), np.array(cols["heel"]),
-                      np.array(cols["body"], dtype=bool), np.array(cols["base"]))
+    base = np.array(pos_l, dtype=float)
+    traj = Trajectory(np.array(t_l), 0.5 * (base + np.array(back_l, dtype=float)), np.array(yaw_l),
+                      np.array(roll_l), np.array(pitch_l), np.array(h_l),
+                      np.array(contact_l, dtype=bool), np.array(force_l), np.array(heel_l),
+                      np.array(body_l, dtype=bool), base)
     return traj, outcome, msg, fell_t
 
 
