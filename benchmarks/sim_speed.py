@@ -9,7 +9,7 @@ interleaved so that both see the same load, and prints:
 * the real-time factor (simulated s / wall s) and the CPU-time factor
   (simulated s / CPU s of this process: less sensitive to other processes);
 * the cost of one physics step standing with held targets (SimEngine.step),
-  and the share of the engine's own step function in it (cProfile): the
+  and the share of the engine's own step functions in it (cProfile): the
   ceiling the engine alone sets;
 * the projected wall time of the Table IV grid on 2 cores: the ~3850 gaits
   the gait library accepts x (duration + 1 s) at the best CPU-time factor;
@@ -31,9 +31,11 @@ from soft_quad_sim.config import SimConfig
 from soft_quad_sim.engine import make_engine
 from soft_quad_sim.trial import run_trial
 
-#: the engine's own step function, as cProfile names it
-STEP_FUNCTION = {"pybullet": "<built-in method pybullet.stepSimulation>",
-                 "mujoco": "<built-in method mujoco._functions.mj_step>"}
+#: the engine's own step functions, as cProfile names them (MuJoCo's position mode: mj_step1 + mj_step2)
+STEP_FUNCTIONS = {"pybullet": ("<built-in method pybullet.stepSimulation>",),
+                  "mujoco": ("<built-in method mujoco._functions.mj_step>",
+                             "<built-in method mujoco._functions.mj_step1>",
+                             "<built-in method mujoco._functions.mj_step2>")}
 #: Table IV points the gait library accepts (the others return before simulating)
 VALID_GRID_POINTS = 3850
 
@@ -51,7 +53,7 @@ def step_cost_us(cfg, n=1000):
         sim.step(n)
         prof.disable()
         st = pstats.Stats(prof).stats
-        inner = sum(v[2] for k, v in st.items() if k[2] == STEP_FUNCTION[cfg.engine])
+        inner = sum(v[2] for k, v in st.items() if k[2] in STEP_FUNCTIONS[cfg.engine])
         return total, inner / n * 1e6
     finally:
         sim.close()
