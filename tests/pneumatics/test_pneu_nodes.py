@@ -376,7 +376,11 @@ def test_pneumatics_and_energy_monitor_end_to_end(ros_domain, rclpy_context, pro
             s = gait.sample(time.monotonic() - t0)
             h.pub.publish(h.curves(s.theta, s.phi))
             h.spin(0.01)
-        h.spin(0.5)
+        # the monitor publishes on the samples' time: wait (a loaded machine delays delivery) for a
+        # message stamped at or after the end of the 2.5 s of commands
+        t_stop_ns = h.node.get_clock().now().nanoseconds
+        assert sqtest.wait_for(lambda: got[-1].header.stamp.sec * 10**9 + got[-1].header.stamp.nanosec >= t_stop_ns,
+                               10, spin=h.spin), got[-1]
         last = got[-1]
         assert last.energy > 0 and last.gaps == 0 and last.out_of_order == 0
         assert last.elapsed > 2.5
