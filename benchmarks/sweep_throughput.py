@@ -4,8 +4,8 @@ sample of the Table IV grid (real trial API), and the wall time of the whole
 6125-point grid (measured with --full, else extrapolated from the 2-worker
 rate -- say which when you quote it).
 
-    python benchmarks/sweep_throughput.py --sample 60 --duration 10
-    python benchmarks/sweep_throughput.py --full -o /tmp/table_iv.parquet
+    python benchmarks/sweep_throughput.py --sample 60 --duration 10 [--engine mujoco]
+    python benchmarks/sweep_throughput.py --full -o /tmp/table_iv.parquet [--engine mujoco]
 
 The sample is drawn with a fixed seed from all 6125 points, so it has the
 grid's mix of outcomes (IK failures are cheap, fallen trials stop early,
@@ -23,6 +23,7 @@ from pathlib import Path
 from soft_quad_sweep.executor import run_sweep
 from soft_quad_sweep.grid import GridSpec
 from soft_quad_sweep.storage import read_results
+from soft_quad_sweep.two_stage import settings_with_engine
 
 
 def main():
@@ -31,6 +32,8 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="trial duration [s] (paper: 10)")
     ap.add_argument("--workers", default="1,2", help="worker counts to measure")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--engine", choices=("pybullet", "mujoco"), default=None,
+                    help="simulator engine (default: the SimConfig's, pybullet)")
     ap.add_argument("--full", action="store_true", help="also run the whole Table IV grid on 2 workers")
     ap.add_argument("-o", "--output", default=None, help="result file for --full (resumable)")
     args = ap.parse_args()
@@ -39,6 +42,8 @@ def main():
     rng = random.Random(args.seed)
     sample = rng.sample(grid, min(args.sample, len(grid)))
     settings = {"duration_s": args.duration}
+    if args.engine:
+        settings = settings_with_engine(settings, args.engine)
     rates = {}
     cpu_rate = {}
     with tempfile.TemporaryDirectory() as td:
@@ -58,7 +63,8 @@ def main():
                   f"per core (median, CPU time)", flush=True)
     best_w = max(rates)
     est = len(grid) / rates[best_w] if rates[best_w] > 0 else float("inf")
-    print(f"Table IV grid ({len(grid)} trials, {args.duration:g} s each) on {best_w} workers: "
+    print(f"Table IV grid ({len(grid)} trials, {args.duration:g} s each, {args.engine or 'pybullet'}) on {best_w} "
+          f"workers: "
           f"extrapolated {est / 60:.1f} min from a {len(sample)}-point random sample")
     cr = cpu_rate.get(best_w, float("nan"))
     print(f"CPU-bound estimate (load-independent, {best_w} idle cores): "
