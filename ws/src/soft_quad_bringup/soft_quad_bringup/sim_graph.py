@@ -93,7 +93,11 @@ class NodeDef:
     subscribe it (its ``wait_for_subscribers`` parameter): the sim holds t = 0
     for ``odom``'s, the gait generator its first ``limb_curves`` for theirs,
     the pneumatics its first supply samples for theirs, the energy monitor
-    its first EnergyState messages for the recorder. No subscriber then
+    its first EnergyState messages for the recorder. ``state_waits_for``: the
+    same for a second topic, as the node's ``wait_for_state_subscribers`` (the
+    sim also holds t = 0 until ``joint_states``, ``foot_contacts`` and ``/tf``
+    have the recorder: it subscribes each topic when its discovery poll finds
+    the topic's publisher, and the three may be found a poll after odom). No subscriber then
     misses the start of the run (a graph several times faster than real time
     would lose its first seconds to discovery), so the bag and the energy
     integral hold the whole run.
@@ -109,13 +113,14 @@ class NodeDef:
     when: str | None = None
     subscribes: tuple[str, ...] = ()
     waits_for: str | None = None
+    state_waits_for: str | None = None
 
 
 #: The nodes in start order; the runner stops them in reverse, so the recorder
 #: closes the bag last and holds the energy monitor's final state.
 GRAPH: tuple[NodeDef, ...] = (
     NodeDef("recorder", "soft_quad_analysis", "recorder", args={"output": "bag", "metadata": "metadata"},
-            when="record", subscribes=("odom", "limb_curves", "supply/flow", "energy")),
+            when="record", subscribes=("odom", "joint_states", "limb_curves", "supply/flow", "energy")),
     NodeDef("energy_monitor", "soft_quad_pneumatics", "energy_monitor", subscribes=("odom", "supply/flow"),
             waits_for="energy", params={"publish_rate_hz": ENERGY_RATE_HZ}),
     NodeDef("pneumatics", "soft_quad_pneumatics", "pneumatics", params={"backend": "sim"},
@@ -123,6 +128,7 @@ GRAPH: tuple[NodeDef, ...] = (
     # lockstep: the sim applies limb_curves at their stamps and waits for the gait
     # generator, so the motion does not depend on the machine's load
     NodeDef("sim", "soft_quad_sim", "sim", sim_time=False, subscribes=("limb_curves",), waits_for="odom",
+            state_waits_for="joint_states",
             params={"lockstep": True, "lockstep_period_s": 1.0 / CONTROL_RATE_HZ,
                     "clock_period_s": CLOCK_PERIOD_S, "state_with_clock": True},
             args={"engine": "engine", "terrain": "terrain", "real_time_factor": "real_time_factor", "gui": "gui",
@@ -225,6 +231,8 @@ def nodes(values: dict | None = None, share: Callable[[str], Path] = _share) -> 
         params.update(d.params)
         if d.waits_for:
             params["wait_for_subscribers"] = sum(1 for o in started if d.waits_for in o.subscribes)
+        if d.state_waits_for:
+            params["wait_for_state_subscribers"] = sum(1 for o in started if d.state_waits_for in o.subscribes)
         for pname, aname in d.args.items():
             if v[aname] is not None:
                 params[pname] = v[aname]

@@ -11,6 +11,7 @@ sim:
     actuator_lag_s: 0.0
     control_mode: ""         # "" = the config file's (default position); position | spring
     wait_for_subscribers: 0  # hold at t = 0 until odom has this many subscribers (scripts/run.sh: 2)
+    wait_for_state_subscribers: 0  # ... and joint_states, foot_contacts, /tf have N each (scripts/run.sh: 1, the recorder)
     wait_timeout_s: 30.0     # ... and, with lockstep, for the first limb_curves
     lockstep: false          # apply limb_curves at their stamps, wait for the controller (scripts/run.sh: true)
     lockstep_period_s: 0.01  # the controller's sample period: 1 / gait_generator rate_hz

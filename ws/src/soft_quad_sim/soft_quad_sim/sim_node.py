@@ -134,6 +134,10 @@ class SimNode(Node):
         declare(self, "wait_for_subscribers", 0,
                 "hold the simulation at t = 0 until odom has this many subscribers (e.g. a recorder and the "
                 "energy monitor), so nothing misses the start; 0 = start at once", 0, 100, read_only=True)
+        declare(self, "wait_for_state_subscribers", 0,
+                "with wait_for_subscribers: also hold until joint_states, foot_contacts and /tf each have this "
+                "many subscribers (a recorder, which subscribes each topic when it discovers it)", 0, 100,
+                read_only=True)
         declare(self, "wait_timeout_s", 30.0,
                 "start anyway (with a warning) after waiting this long for subscribers, and in lockstep "
                 "for the first limb_curves [s]", 0.0, 3600.0)
@@ -256,6 +260,7 @@ class SimNode(Node):
         wall0 = time.monotonic()
         self.pacer.restart(wall0, 0.0)
         self.wait_for = int(gp("wait_for_subscribers").value)
+        self.wait_for_state = int(gp("wait_for_state_subscribers").value)
         self.wait_until = wall0 + float(gp("wait_timeout_s").value)
         if self.wait_for > 0:
             self.get_logger().info(f"holding at t = 0 until odom has {self.wait_for} subscriber(s)")
@@ -332,12 +337,14 @@ class SimNode(Node):
         if self.wait_for <= 0:
             return False
         have = self.pub_odom.get_subscription_count()
-        if have >= self.wait_for and not self._all_matched():
+        state = min(p.get_subscription_count() for p in (self.pub_js, self.pub_fc, self.pub_tf) if p is not None)
+        ready = have >= self.wait_for and state >= self.wait_for_state
+        if ready and not self._all_matched():
             return True                  # a subscriber of odom has not been matched on all topics yet
-        if have >= self.wait_for or now > self.wait_until:
-            if have < self.wait_for:
-                self.get_logger().warn(f"starting with {have} of {self.wait_for} odom subscribers "
-                                       f"(wait_timeout_s passed)")
+        if ready or now > self.wait_until:
+            if not ready:
+                self.get_logger().warn(f"starting with {have} of {self.wait_for} odom subscribers and {state} of "
+                                       f"{self.wait_for_state} on each state topic (wait_timeout_s passed)")
             else:
                 self.get_logger().info(f"{have} odom subscriber(s): starting")
             self.wait_for = 0
@@ -353,7 +360,7 @@ class SimNode(Node):
         faster than real time would lose the first second of a topic matched
         late.
         """
-        for pub in (self.pub_odom, self.pub_js, self.pub_fc, self.pub_clock):
+        for pub in (p for p in (self.pub_odom, self.pub_js, self.pub_fc, self.pub_clock, self.pub_tf) if p is not None):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return False
         return True
