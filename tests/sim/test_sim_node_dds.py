@@ -121,3 +121,6 @@ def test_real_time_factor_and_gif(ros_domain, rclpy_context, procs, tmp_path, en
         node.destroy_node()
     assert sqtest.Procs.stop(sim, signal.SIGTERM) == 0, procs.output(sim)     # SIGTERM closes the GIF too
     assert gif.exists() and gif.stat().st_size > 100, procs.output(sim)
+    from PIL import Image
+    with Image.open(gif) as im:
+        assert im.info.get("duration") == 200, im.info       # 5 fps: each frame 200 ms of sim time

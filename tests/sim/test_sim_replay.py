@@ -44,3 +44,13 @@ def test_frame_indices_pick_the_latest_state_at_each_frame_time():
     assert replay.frame_indices([0.0, 0.05, 0.1, 0.2], 10.0) == [0, 2, 3]
     with pytest.raises(ValueError):
         replay.frame_indices([0.0], 0.0)
+
+
+def test_gif_frame_ms_is_milliseconds_in_gif_units():
+    """imageio/Pillow take a GIF frame's duration in ms, in the format's 10 ms units."""
+    from soft_quad_sim.replay import gif_frame_ms
+    assert gif_frame_ms(15.0) == 70 and gif_frame_ms(5.0) == 200 and gif_frame_ms(10.0) == 100
+    assert gif_frame_ms(1000.0) == 10            # the shortest delay a GIF holds
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError):
+            gif_frame_ms(bad)

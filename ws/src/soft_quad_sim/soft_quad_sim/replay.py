@@ -22,6 +22,17 @@ from .engine import check_render_size
 DEFAULT_FPS = 15.0
 
 
+def gif_frame_ms(fps: float) -> int:
+    """A GIF frame's delay for ``fps`` frames per second [ms]: GIF delays are in 10 ms units.
+
+    imageio's GIF writer (Pillow) takes ``duration`` in milliseconds; a delay given in seconds
+    (0.0667) is written as no delay at all, and viewers then play the frames as fast as they can.
+    """
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be positive and finite, got {fps}")
+    return 10 * max(1, round(100.0 / fps))
+
+
 def frame_indices(stamps_s: Sequence[float], fps: float) -> list[int]:
     """Index of the state shown in each frame: the latest state at or before k / fps, k = 0, 1, ...
 
@@ -113,7 +124,7 @@ def render_gif(states: Iterable[tuple[Sequence[float], Sequence[float], dict[str
     else:
         frames = [f for part in _render_in_processes(jobs) for f in part]
     frames[0].save(str(Path(path)), format="GIF", save_all=True, append_images=frames[1:],
-                   duration=10 * round(100.0 / fps), loop=0)      # GIF delays are in 10 ms units
+                   duration=gif_frame_ms(fps), loop=0)
     return len(frames)
 
 

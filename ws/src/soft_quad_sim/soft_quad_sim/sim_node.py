@@ -562,10 +562,12 @@ class SimNode(Node):
     # -- recording -----------------------------------------------------------
     def _open_writer(self):
         import imageio.v2 as imageio
+
+        from .replay import gif_frame_ms
         path = self.record_path
         try:
             if path.lower().endswith(".gif"):
-                self.writer = imageio.get_writer(path, mode="I", duration=self.record_dt, loop=0)
+                self.writer = imageio.get_writer(path, mode="I", duration=gif_frame_ms(1.0 / self.record_dt), loop=0)
             else:
                 self.writer = imageio.get_writer(path, fps=1.0 / self.record_dt)
             self.get_logger().info(f"recording to {path}")

@@ -181,6 +181,7 @@ def render_gif(spec: str, path, engine: str = "pybullet", duration_s: float = 6.
     from soft_quad_gait.gaits import PAPER_BEST_TROT
 
     from .config import SimConfig
+    from .replay import gif_frame_ms
     from .trial import plan_trial, start_trial
 
     cfg = SimConfig(engine=engine, terrain=spec)
@@ -189,7 +190,7 @@ def render_gif(spec: str, path, engine: str = "pybullet", duration_s: float = 6.
     every = max(1, int(round(1.0 / fps / cfg.time_step_s)))
     n = 0
     try:
-        with imageio.get_writer(str(path), mode="I", duration=1.0 / fps, loop=0) as w:
+        with imageio.get_writer(str(path), mode="I", duration=gif_frame_ms(fps), loop=0) as w:
             for k in range(0, plan.n_gait, every):
                 w.append_data(sim.render_rgb(width, height))
                 n += 1
