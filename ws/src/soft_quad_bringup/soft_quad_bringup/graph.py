@@ -8,9 +8,10 @@ process group, streams its output with a ``[name]`` prefix into one log,
 forwards SIGINT/SIGTERM, and stops everything on the first unexpected exit
 with a message that names the node, its exit code and the tail of its output.
 
-Stopping order: nodes are stopped in reverse start order with SIGINT (what
-``ros2 launch`` sends on Ctrl-C), escalating to SIGTERM and then SIGKILL after
-``stop_timeout_s``. A node that exits on its own while the graph runs is a
+Stopping order: SIGINT (what ``ros2 launch`` sends on Ctrl-C) to every node
+but the first started, together; once they have exited, to the first (the
+sink, the recorder when there is one); each escalates to SIGTERM and then
+SIGKILL after ``stop_timeout_s``. A node that exits on its own while the graph runs is a
 failure unless its spec says ``required=False``.
 """
 from __future__ import annotations
@@ -216,10 +217,19 @@ class GraphRunner:
         return codes
 
     def stop(self, sig: int = signal.SIGINT) -> dict[str, int | None]:
-        """Stop every node, in reverse start order; returns exit codes."""
+        """Stop every node; returns exit codes.
+
+        The first node started (the graph's sink: the recorder, when there is one) stops last,
+        after every other node has exited, so that it still acknowledges what they send while they
+        shut down. The others are signalled together (in reverse start order) and waited for
+        together: each waits for its own readers' acknowledgements, and one after the other they
+        cost about a second each.
+        """
         codes = {}
-        for proc in reversed(self.procs):
-            codes.update(self._stop_procs([proc], sig))
+        if len(self.procs) > 1:
+            codes.update(self._stop_procs(list(reversed(self.procs[1:])), sig))
+        if self.procs:
+            codes.update(self._stop_procs([self.procs[0]], sig))
         for t in self._threads:
             t.join(timeout=2)
         for name, rc in codes.items():

@@ -6,8 +6,9 @@ Starts the graph of :mod:`.sim_graph` (the launch file's graph too): ``sim``
 sim time, each with its package's parameter file; runs for ``--duration-s``
 of sim time (the sim holds there, and the run ends once the energy monitor
 has integrated the supply samples up to that time, so the bag and the energy
-end at the same sim time in every run); stops everything cleanly (SIGINT in reverse start order, so the
-recorder closes the bag last); then summarises the bag beside the paper's numbers and writes
+end at the same sim time in every run); stops everything cleanly (SIGINT to every node together,
+the recorder once the others have exited, so it closes the bag last); then summarises the bag
+beside the paper's numbers and writes
 ``runs/<timestamp>/``:
 
 * ``bag/``           the rosbag2 (MCAP) bag of every topic of the graph

@@ -116,8 +116,8 @@ class NodeDef:
     state_waits_for: str | None = None
 
 
-#: The nodes in start order; the runner stops them in reverse, so the recorder
-#: closes the bag last and holds the energy monitor's final state.
+#: The nodes in start order; the runner stops the first (the recorder) after the
+#: others have exited, so it closes the bag last and holds the energy monitor's final state.
 GRAPH: tuple[NodeDef, ...] = (
     NodeDef("recorder", "soft_quad_analysis", "recorder", args={"output": "bag", "metadata": "metadata"},
             when="record", subscribes=("odom", "joint_states", "limb_curves", "supply/flow", "energy")),
