@@ -1,5 +1,6 @@
 """soft_quad_core.cdr: templates serialise what rclpy would, and the raw readers read what rclpy wrote."""
 import array
+import math
 
 import numpy as np
 import pytest
@@ -107,7 +108,7 @@ def test_reader_on_supply_messages():
 
 
 def test_reader_on_limb_curves():
-    # the pneumatics node reads theta[5] and phi[5] of LimbCurves as the first ten float64 after the header
+    # theta[5] and phi[5] of LimbCurves are the first ten float64 after the header (curves.limb_curves_from_cdr)
     from rclpy.serialization import serialize_message
 
     from soft_quad_msgs.msg import LimbCurves
@@ -119,3 +120,24 @@ def test_reader_on_limb_curves():
         m.header.stamp.sec, m.header.stamp.nanosec = 3, 10_000_000
         stamp, v = read_stamped_f64(serialize_message(m), 11)
         assert stamp == 3_010_000_000 and list(v) == list(m.theta) + list(m.phi) + [0.5]
+
+
+def test_limb_curves_from_cdr_reads_and_validates():
+    """soft_quad_core.curves.limb_curves_from_cdr: what the sim and the pneumatics node take from limb_curves."""
+    from rclpy.serialization import serialize_message
+
+    from soft_quad_core.curves import limb_curves_from_cdr, validate_limb_curves
+    from soft_quad_msgs.msg import LimbCurves
+
+    m = LimbCurves(theta=[0.1, -0.2, 3.5, -3.1, 0.5], phi=[0.0, 0.25, 1.5, 3.1, 0.7])
+    m.header.frame_id = "base_link"
+    m.header.stamp.sec, m.header.stamp.nanosec = 2, 5
+    stamp, th, ph = limb_curves_from_cdr(serialize_message(m), 1.2)
+    want_th, want_ph = validate_limb_curves(m.theta, m.phi, 1.2)
+    assert stamp == 2_000_000_005 and th.tolist() == want_th.tolist() and ph.tolist() == want_ph.tolist()
+    for bad in ([0.0, 0.0, 0.0, 0.0, math.nan], [0.0, 0.0, 0.0, 0.0, -0.5]):
+        m.phi = bad
+        with pytest.raises(ValueError):
+            limb_curves_from_cdr(serialize_message(m))
+    with pytest.raises(ValueError):
+        limb_curves_from_cdr(b"\x00\x01\x00\x00")

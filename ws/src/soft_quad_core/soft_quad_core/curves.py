@@ -4,8 +4,9 @@
 (soft_quad_msgs/msg/LimbCurves.msg), checked in one place.
 
 Every consumer of ``limb_curves`` (the sim, the pneumatics command path)
-calls :func:`validate_limb_curves`; the message file states the same
-contract. A command is one (theta, phi) pair per module, order FR, FL, BL,
+calls :func:`validate_limb_curves` (on serialised messages through
+:func:`limb_curves_from_cdr`); the message file states the same contract.
+A command is one (theta, phi) pair per module, order FR, FL, BL,
 BR, B, in the constant-curvature parameters of eq. (1):
 
 * **Shape.** Exactly 5 numeric values each; anything else is refused.
@@ -28,6 +29,7 @@ import math
 
 import numpy as np
 
+from .cdr import read_stamped_f64
 from .constants import NUM_MODULES, PHI_MAX_RAD
 
 #: rounding tolerance on the phi range [rad]
@@ -61,6 +63,18 @@ def validate_limb_curves(theta, phi, phi_max: float = PHI_MAX_RAD) -> tuple[np.n
     if np.any(ph < -PHI_TOLERANCE_RAD) or np.any(ph > PHI_MAX_RAD + PHI_TOLERANCE_RAD):
         raise ValueError(f"phi outside [0, pi]: {ph.tolist()}")
     return wrap_angle(th), np.clip(ph, 0.0, phi_max)
+
+
+def limb_curves_from_cdr(raw: bytes, phi_max: float = PHI_MAX_RAD) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp [ns], theta, phi) of a serialised LimbCurves, validated by :func:`validate_limb_curves`.
+
+    The message's bytes hold its header, then theta[5] and phi[5] (float64); a subscription with
+    ``raw=True`` hands them over, and no message object is built. Raises ValueError for bytes too
+    short to be a LimbCurves and for a command that breaks the contract.
+    """
+    stamp_ns, v = read_stamped_f64(raw, 2 * NUM_MODULES)
+    th, ph = validate_limb_curves(v[:NUM_MODULES], v[NUM_MODULES:], phi_max)
+    return stamp_ns, th, ph
 
 
 # -- bending vectors and blends ------------------------------------------------------------

@@ -49,8 +49,9 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 
-from soft_quad_core.cdr import CdrTemplate, read_stamped_f64
+from soft_quad_core.cdr import CdrTemplate
 from soft_quad_core.constants import P_ATM_PA
+from soft_quad_core.curves import limb_curves_from_cdr
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import StampedQueue
 from soft_quad_msgs.msg import LimbCurves, PmaPressures, RegulatorVoltages, SupplyFlow
@@ -218,8 +219,8 @@ class PneumaticsNode(Node):
         """limb_curves (LimbCurves, serialised: the stamp, then theta[5] and phi[5]), validated once here."""
         now = self._now_ns()
         try:                               # invalid input gets the safe state at once, whatever its stamp
-            stamp, v = read_stamped_f64(raw, 10)
-            msg = (stamp, *validate_curves(v[:5], v[5:]))
+            msg = limb_curves_from_cdr(raw)
+            stamp = msg[0]
         except ValueError as e:
             self._reject(f"rejected limb_curves: {e}")
             return

@@ -90,14 +90,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from soft_quad_core.cdr import CdrTemplate, read_stamped_f64
+from soft_quad_core.cdr import CdrTemplate
+from soft_quad_core.curves import limb_curves_from_cdr
 from soft_quad_core.frames import parent_indices, relative_to_parents
 from soft_quad_core.rosnode import declare, drain_subscriptions, run_node
 from soft_quad_core.timing import EventTrace
 from soft_quad_msgs.msg import FootContacts, LimbCurves
 
 from .config import SimConfig
-from .engine import SimError, make_engine, quat_to_matrix, validate_curves
+from .engine import SimError, make_engine, quat_to_matrix
 from .lockstep import CommandSchedule, Pacer, SimProfile
 from .model import build_urdf
 from .terrain import parse_spec
@@ -232,7 +233,7 @@ class SimNode(Node):
         self._clock_cdr = CdrTemplate(ClockMsg(), stamp="clock")
         self.state_with_clock = bool(gp("state_with_clock").value)
         self._held_state: list = []        # (publisher, bytes) waiting for the next /clock (state_with_clock)
-        # raw: the stamp, theta and phi are read from the bytes (soft_quad_core.cdr.read_stamped_f64)
+        # raw: the stamp, theta and phi are read from the bytes (soft_quad_core.curves.limb_curves_from_cdr)
         self._sub_curves = self.create_subscription(LimbCurves, "limb_curves", self._on_curves, 1000, raw=True)
         self.pub_description = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
         self.pub_description.publish(String(data=build_urdf(cfg)))
@@ -292,8 +293,7 @@ class SimNode(Node):
         """limb_curves (LimbCurves, serialised: the stamp, then theta[5] and phi[5])."""
         t0 = time.perf_counter()
         try:
-            stamp_ns, v = read_stamped_f64(raw, 10)
-            th, ph = validate_curves(v[:5], v[5:], self.sim.config.phi_max_rad)
+            stamp_ns, th, ph = limb_curves_from_cdr(raw, self.sim.config.phi_max_rad)
         except ValueError as e:
             self.n_rejected += 1
             self._warn_throttled(f"rejected limb_curves ({self.n_rejected} so far), keeping the last "
