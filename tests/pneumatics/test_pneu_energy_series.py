@@ -74,3 +74,39 @@ def test_clamp_pressure_table_is_check_pressures_per_row():
     assert not clamp_pressure_table(tab, math.nan, 700e3).any()
     with pytest.raises(ValueError):
         clamp_pressure_table(tab[0], 600e3, 700e3)
+
+
+@pytest.mark.parametrize("dead", [0.0, 0.02, 0.035])
+def test_step_series_without_droop_is_the_step_loop_bit_for_bit(dead, monkeypatch):
+    """Without supply droop step_series takes a shortcut (the targets clipped as one table, one scalar
+    recursion per PMA, the flows from the whole pressure table): the same numbers as its per-step loop."""
+    cfg = SupplyConfig(dead_time_s=dead)
+    rng = np.random.default_rng(7)
+    tg = rng.uniform(-50e3, 900e3, size=(250, 15))
+    tg[9, 3] = math.nan
+    ln = rng.uniform(0.08, 0.12, size=(250, 15))
+
+    def run():
+        m = SupplyModel(cfg)
+        out = [m.step_series(tg[:90], 0.01, ln[:90]), m.step_series(tg[90:], 0.01, ln[90:]), m.step_series(tg[:5], 0.01)]
+        s = m.state
+        return [a.tolist() for pair in out for a in pair], (s.pma_pressure_pa.tolist(), s.supply_pressure_pa,
+                                                             s.supply_flow_m3s, s.pma_volume_m3.tolist(), s.t_s)
+
+    fast = run()
+    monkeypatch.setattr(SupplyModel, "_series_no_droop", lambda self, *a: None)
+    assert run() == fast
+
+
+@pytest.mark.parametrize("convention", ["gauge", "absolute", "exergy"])
+def test_energy_integrator_add_series_is_add_in_turn(convention):
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(-0.01, 0.04, 400))
+    p = rng.uniform(-2e5, 8e5, 400)
+    q = rng.uniform(-1e-4, 1e-3, 400)
+    p[3] = math.nan
+    a, b = EnergyIntegrator(convention, 0.05), EnergyIntegrator(convention, 0.05)
+    n = sum(a.add(*x) for x in zip(t.tolist(), p.tolist(), q.tolist()))
+    assert b.add_series(t, p, q) == n
+    assert a.__dict__ == b.__dict__
+    assert a.gaps and a.out_of_order and a.invalid       # every branch taken

@@ -13,7 +13,8 @@ import pytest
 from soft_quad_sim import model as M
 from soft_quad_sim.config import SimConfig
 from soft_quad_sim.engine import make_engine, validate_curves
-from soft_quad_sim.trial import TrialResult, run_trial
+from soft_quad_sim.terrain import Terrain
+from soft_quad_sim.trial import SettleCache, TrialResult, run_trial
 
 ENGINES = ["pybullet", "mujoco"]
 
@@ -289,6 +290,70 @@ def test_trial_deterministic(engine):
     for k in a:
         if k != "wall_time_s":
             assert a[k] == b[k], k
+
+
+def test_sample_values_are_sample(engine):
+    sim = make_engine(SimConfig(engine=engine))
+    try:
+        sim.reset()
+        sim.step(120)
+        s = sim.sample()
+        vals, contact, force, body = sim.sample_values()
+        assert vals == (s.base_position.tolist() + s.base_orientation.tolist() + s.base_linear_velocity.tolist()
+                        + s.back_coupler_position.tolist() + s.heel_positions.ravel().tolist())
+        assert contact == s.foot_contact.tolist() and any(contact)
+        assert force == s.foot_force.tolist() and body == s.body_contact
+    finally:
+        sim.close()
+
+
+def test_mujoco_snapshot_restore_repeats_the_steps_bit_for_bit():
+    sim = make_engine(SimConfig(engine="mujoco"))
+    try:
+        sim.reset()
+        sim.step(100)
+        snap = sim.snapshot()
+        q = M.curves_to_joint_angles(np.full(5, 0.3), np.full(5, 0.6), 8).reshape(1, -1).repeat(50, axis=0)
+
+        def run():
+            sim.step_joint_targets(q)
+            return sim.sample_values(), sim.joint_states()[1].tolist(), sim.time_s, sim.commanded_joint_targets.tolist()
+
+        first = run()
+        sim.step(30)
+        sim.restore(snap)
+        assert sim.time_s == 100 * sim.time_step_s
+        assert run() == first
+        other = make_engine(SimConfig(engine="mujoco", friction=0.5))
+        with pytest.raises(ValueError):
+            other.restore(snap)
+        other.close()
+    finally:
+        sim.close()
+    assert make_engine(SimConfig(engine="pybullet")).snapshot() is None
+
+
+def test_settle_cache_gives_the_same_trials(engine):
+    """A SettleCache (what a sweep worker uses) restores settled starts and reuses engines: the trials are
+    those without it, bit for bit, for hits (the same stance pose: x_d and rho and D unchanged), misses
+    and a reused engine after another config."""
+    base = dataclasses.replace(gaits.PAPER_BEST_TROT, frequency_hz=0.95)
+    same_stance = dataclasses.replace(base, frequency_hz=0.65, delta_t_s=0.51)
+    other_stance = dataclasses.replace(base, x_d_m=0.09)
+    cfg, slope = SimConfig(engine=engine), SimConfig(engine=engine, terrain=Terrain(kind="slope", slope_rad=0.1))
+    runs = [(base, cfg), (same_stance, cfg), (other_stance, cfg), (base, slope), (base, cfg), (other_stance, cfg)]
+    if engine == "pybullet":
+        runs = runs[:3]
+    cache = SettleCache()
+    for p, c in runs:
+        want = run_trial(p, duration_s=1.5, config=c).to_dict(include_arrays=True)
+        got = run_trial(p, duration_s=1.5, config=c, settle_cache=cache).to_dict(include_arrays=True)
+        for k in want:
+            if k != "wall_time_s":
+                assert got[k] == want[k], k
+    if engine == "mujoco":
+        assert (cache.hits, cache.misses) == (3, 3)
+    cache.clear()
 
 
 def test_trial_bad_inputs_never_raise():

@@ -101,6 +101,41 @@ class EnergyIntegrator:
         self.samples += 1
         return True
 
+    def add_series(self, t_s, p_pa, q_m3s) -> int:
+        """:meth:`add` of every sample of the sequences in turn, the same state afterwards (a tighter
+        loop for the gauge convention); returns the number of samples accepted."""
+        if self.convention != "gauge":
+            return sum(self.add(t, p, q) for t, p, q in zip(t_s, p_pa, q_m3s))
+        tl = np.asarray(t_s, dtype=float).tolist()
+        pl = np.asarray(p_pa, dtype=float).tolist()
+        ql = np.asarray(q_m3s, dtype=float).tolist()
+        isfinite, gap = math.isfinite, self.gap_threshold_s
+        energy, elapsed, last_t, last_w = self.energy_j, self.elapsed_s, self._last_t, self._last_w
+        accepted = 0
+        for t, p, q in zip(tl, pl, ql):
+            if not (isfinite(t) and isfinite(p) and isfinite(q)) or q < 0 or p < -P_ATM_PA:
+                self.invalid += 1
+                continue
+            w = p * q      # pneumatic_power_w, gauge
+            if last_t is not None:
+                dt = t - last_t
+                if dt < 0:
+                    self.out_of_order += 1
+                    continue
+                if dt > gap:
+                    self.gaps += 1
+                    self.gap_time_s += dt
+                else:
+                    energy += 0.5 * (last_w + w) * dt
+                    elapsed += dt
+            last_t, last_w = t, w
+            accepted += 1
+        self.energy_j, self.elapsed_s, self._last_t, self._last_w = energy, elapsed, last_t, last_w
+        if accepted:
+            self.power_w = last_w
+        self.samples += accepted
+        return accepted
+
     @property
     def mean_power_w(self) -> float:
         return self.energy_j / self.elapsed_s if self.elapsed_s > 0 else 0.0
@@ -247,10 +282,10 @@ def gait_energy(gait, duration_s: float, dt: float = 0.01, supply=None, calibrat
     integ.add(0.0, s.supply_pressure_pa, 0.0)
     cmd = clamp_pressure_table(p, cal.ceiling_pa, cal.hard_max_pa)
     ps, flow = supply.step_series(cmd, dt, lengths)
+    integ.add_series([(k + 1) * dt for k in range(n)], ps, flow)
     air = 0.0
     peak = 0.0
-    for k, (pk, qk) in enumerate(zip(ps.tolist(), flow.tolist())):
-        integ.add((k + 1) * dt, pk, qk)
+    for qk in flow.tolist():
         air += qk * dt
         peak = max(peak, qk)
     return {"energy_j": integ.energy_j, "mean_power_w": integ.mean_power_w,

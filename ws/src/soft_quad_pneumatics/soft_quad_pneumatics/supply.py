@@ -141,30 +141,85 @@ class SupplyModel:
             given.append(t)
             t += dt
         self._delay.clear()
-        ps_out, flow_out = np.empty(n), np.empty(n)
-        p, vol, ps, delayed = self._p, self._vol, self._ps, self._delayed_target
+        # which target is in force at each step (the dead time): -1 = the one in force before the call,
+        # j = entry j of pending + this table's rows
+        src = np.empty(n, dtype=np.intp)
         t = self._t
         nxt = 0                               # next not-yet-effective entry of given / rows + tgt
         npend = len(pending)
+        cur = -1
+        times = []
         for k in range(n):
             t_new = t + dt
             while nxt <= npend + k and given[nxt] + dead <= t_new - 1e-12:
-                delayed = rows[nxt] if nxt < npend else tgt[nxt - npend]
+                cur = nxt
                 nxt += 1
-            eff = np.clip(delayed, 0.0, ps)
+            src[k] = cur
+            times.append(t_new)
+            t = t_new
+        table = np.concatenate([np.asarray(self._delayed_target, dtype=float).reshape(1, NUM_PMAS)]
+                               + [np.asarray(r, dtype=float).reshape(1, NUM_PMAS) for r in rows] + [tgt])
+        delayed = table[src + 1] if n else np.zeros((0, NUM_PMAS))
+        out = self._series_no_droop(delayed, vols, fill, exhaust, pa, ps0, dt) if droop == 0.0 else None
+        if out is None:
+            out = self._series_loop(delayed, vols, fill, exhaust, pa, ps0, droop, dt)
+        ps_out, flow_out, p, ps = out
+        for j in range(nxt, npend + n):
+            self._delay.append((given[j], (rows[j] if j < npend else tgt[j - npend]).copy()))
+        self._p, self._ps = p, ps
+        if n:
+            self._vol, self._t = vols[-1].copy(), times[-1]
+            self._delayed_target = np.array(delayed[-1], dtype=float)
+            self._flow = float(flow_out[-1])
+        return ps_out, flow_out
+
+    def _series_loop(self, delayed, vols, fill, exhaust, pa, ps0, droop, dt):
+        """The steps of :meth:`step_series` one by one: (supply pressures, flows, last p, last ps)."""
+        n = len(delayed)
+        ps_out, flow_out = np.empty(n), np.empty(n)
+        p, vol, ps = self._p, self._vol, self._ps
+        for k in range(n):
+            eff = np.clip(delayed[k], 0.0, ps)
             p_new = p + (eff - p) * np.where(eff > p, fill, exhaust)
             v_new = vols[k]
             anr = np.maximum((p_new + pa) * v_new - (p + pa) * vol, 0.0).sum() / P_ANR_PA
             flow = float(anr / dt)
             ps = max(0.0, ps0 - droop * flow)
             ps_out[k], flow_out[k] = ps, flow
-            p, vol, t = p_new, v_new, t_new
-        for j in range(nxt, npend + n):
-            self._delay.append((given[j], (rows[j] if j < npend else tgt[j - npend]).copy()))
-        self._p, self._vol, self._ps, self._t = p, vol.copy(), ps, t
-        self._delayed_target = np.array(delayed, dtype=float)
-        self._flow = float(flow_out[-1]) if n else self._flow
-        return ps_out, flow_out
+            p, vol = p_new, v_new
+        return ps_out, flow_out, p, ps
+
+    def _series_no_droop(self, delayed, vols, fill, exhaust, pa, ps0, dt):
+        """:meth:`_series_loop` without supply droop, the same numbers computed faster: the supply
+        pressure is then ps0 after every step, so the targets in force are clipped as one table, each
+        PMA's pressure follows its own scalar recursion (Python floats: the same IEEE operations as
+        the arrays'), and the flows come from the whole pressure table at once. None (use the loop)
+        if a flow is not finite (the loop's supply pressure would then not be ps0)."""
+        n = len(delayed)
+        if n == 0:
+            return np.empty(0), np.empty(0), self._p, self._ps
+        eff = np.empty_like(delayed)
+        eff[0] = np.clip(delayed[0], 0.0, self._ps)
+        eff[1:] = np.clip(delayed[1:], 0.0, max(0.0, ps0 - 0.0))
+        P = np.empty((n + 1, NUM_PMAS))
+        P[0] = self._p
+        cols = []
+        for e_col, p, f, x in zip(eff.T.tolist(), self._p.tolist(), fill.tolist(), exhaust.tolist()):
+            col = []
+            for e in e_col:
+                p = p + (e - p) * (f if e > p else x)
+                col.append(p)
+            cols.append(col)
+        P[1:] = np.array(cols).T
+        V = np.empty((n + 1, NUM_PMAS))
+        V[0] = self._vol
+        V[1:] = vols
+        anr = np.maximum((P[1:] + pa) * V[1:] - (P[:-1] + pa) * V[:-1], 0.0).sum(axis=1) / P_ANR_PA
+        flow = anr / dt
+        if not np.isfinite(flow).all():
+            return None
+        ps = max(0.0, ps0 - 0.0 * float(flow[-1]))
+        return np.full(n, ps), flow, P[n].copy(), ps
 
     def step(self, target_pa, dt: float, pma_length_m=None) -> SupplyState:
         """Advance by ``dt`` [s] with gauge targets (15,); returns the new state.

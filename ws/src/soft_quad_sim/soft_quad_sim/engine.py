@@ -30,7 +30,9 @@ the public methods of :class:`SimEngine`:
 ``joint_states()``                names, angles, velocities of the 40 joints
 ``link_poses()``                  pose of every URDF link (world), ``link_names`` order
 ``sample()``                      all of the above a trial records, one call
+``sample_values()``               the same as plain Python values (the trial's form)
 ``apply_tip_moment(...)``         external moment on a module's tip, one step
+``snapshot()`` / ``restore(s)``   copy / bring back the whole state (MuJoCo; None in PyBullet)
 ``render_rgb(w, h)``              headless RGB frame of a following camera
 ``close()``                       release the engine
 ===============================  ==============================================
@@ -68,6 +70,11 @@ def default_stance_pose() -> tuple[np.ndarray, np.ndarray]:
     from soft_quad_gait.gaits import PAPER_BEST_TROT, Gait
     th, ph = Gait(PAPER_BEST_TROT).stance_pose()
     return np.asarray(th, dtype=float), np.asarray(ph, dtype=float)
+
+
+#: the layout of the values of :meth:`SimEngine.sample_values`: name -> slice
+SAMPLE_VALUES = {"base_position": slice(0, 3), "base_orientation": slice(3, 7), "base_linear_velocity": slice(7, 10),
+                 "back_coupler_position": slice(10, 13), "heel_positions": slice(13, 25)}
 
 
 @dataclass
@@ -218,6 +225,18 @@ class SimEngine(abc.ABC):
         self._steps += n
         self.time_s = self._steps * self.time_step_s
 
+    # -- snapshots -----------------------------------------------------------
+    def snapshot(self):
+        """A copy of the whole simulation state, physics and the engine's own (time, command, lagged
+        targets), for :meth:`restore`; None where the engine cannot restore a state exactly (PyBullet).
+        """
+        return None
+
+    def restore(self, snap) -> None:
+        """Return to the state :meth:`snapshot` copied (from this engine's model): every step from
+        there is the same, bit for bit, as from the state it copied."""
+        raise NotImplementedError(f"the {self.name} engine has no snapshots")
+
     # -- state ---------------------------------------------------------------
     def centre_position(self) -> np.ndarray:
         """Midpoint of the front and back couplers (body centre) in the world frame."""
@@ -237,6 +256,19 @@ class SimEngine(abc.ABC):
         contact, force = self.foot_contacts()
         return SimSample(self.time_s, pos, orn, lin, self.coupler_positions()[1], contact, force,
                          self.heel_positions(), self.body_contact())
+
+    def sample_values(self) -> tuple[list, list, list, bool]:
+        """:meth:`sample` as plain Python values, the form a trial stores (engines override it for speed).
+
+        Returns (values, foot contact (4,) bool, foot force (4,) [N], body contact): ``values`` are the
+        25 floats of :data:`SAMPLE_VALUES`: base_link position (3), quaternion x, y, z, w (4), linear
+        velocity (3), back coupler position (3), heel points FR, FL, BL, BR (4 x 3).
+        """
+        s = self.sample()
+        vals = (s.base_position.tolist() + s.base_orientation.tolist() + s.base_linear_velocity.tolist()
+                + s.back_coupler_position.tolist() + np.asarray(s.heel_positions).ravel().tolist())
+        return vals, np.asarray(s.foot_contact, dtype=bool).tolist(), np.asarray(s.foot_force).tolist(), \
+            bool(s.body_contact)
 
     def _start_height(self, aabbs, base_z: float, clearance_m: float) -> float:
         """Base height that puts the robot, whose colliding links have the bounding boxes ``aabbs``

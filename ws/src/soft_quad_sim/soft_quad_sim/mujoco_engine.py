@@ -53,6 +53,8 @@ TinyRenderer with the MuJoCo state copied into the same URDF
 """
 from __future__ import annotations
 
+import copy
+import ctypes
 import math
 import os
 
@@ -163,12 +165,19 @@ class MuJoCoSim(SimEngine):
             self._tmp = np.zeros(nj)
             self._pgain = float(cfg.position_gain) / self.time_step_s
             self._vgain = 1.0 - float(cfg.velocity_gain)
+            # the loop's constant operands as arrays (the same values: the same products and clips)
+            self._pg_arr = np.full(nj, self._pgain)
+            self._vlo = np.full(nj, -MAX_JOINT_VELOCITY_RADPS)
+            self._vhi = np.full(nj, MAX_JOINT_VELOCITY_RADPS)
             self._applied = np.zeros(nj)       # lagged targets, tree order
         elif [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, nm) for nm in names] != list(range(nj)):
             raise RuntimeError("MJCF actuators are not in joint-name order")
         if self.gui:
             self._open_viewer()
         self.reset()
+        mujoco.mj_kinematics(m, d)
+        self._sample_src, self._sample_idx = _sample_gather(d, self._back, self._heel_sites)
+        self._sample_row = np.empty(len(self._sample_idx))
         if self._position_mode:
             # damping B of the servo rows' reference acceleration aref = -B (qdot - v*): MuJoCo's
             # aref = -B qdot of a friction-loss row (B from its solref / solimp, the same every step)
@@ -230,43 +239,63 @@ class MuJoCoSim(SimEngine):
         """Position mode, per step: the drive velocity v* = pg (u - q) + (1 - velocity_gain) qdot,
         clipped at the joint speed limit; mj_step1 (positions, velocities, constraint rows); the servo
         rows' reference acceleration aref = -B qdot shifted by B v*, so that each row asks for
-        qdot = v*; mj_step2 (the solve with the contacts, integration); the joint speed clip."""
+        qdot = v*; mj_step2 (the solve with the contacts, integration); the joint speed clip.
+
+        The common case (no lag, velocity_gain 1, no external moment) is the first loop: five
+        ufunc calls a step on preallocated arrays, operands as arrays (a Python float operand costs a
+        conversion per call); the same operations in the same order as the general loop."""
         m, d = self._m, self._d
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        a = self._lag_alpha
-        drive, q, v, tmp, applied, b = self._drive, self._q_tree, self._v_tree, self._tmp, self._applied, self._servo_b
+        drive, q, v, b = self._drive, self._q_tree, self._v_tree, self._servo_b
+        pg, lo, hi = self._pg_arr, self._vlo, self._vhi
         nj = drive.shape[0]
-        pg, vg, vmax = self._pgain, self._vgain, MAX_JOINT_VELOCITY_RADPS
         subtract, multiply, add, clip = np.subtract, np.multiply, np.add, _clip
-        rows = None if q_block is None else q_block[:, self._to_tree]
-        u = self._cmd[self._to_tree] if rows is None else None
+        if q_block is None:
+            rows = (self._cmd[self._to_tree],) * n
+        else:
+            rows = q_block[:, self._to_tree]
+        a = self._lag_alpha
+        if a >= 1.0 and self._vgain == 0.0 and not self._xfrc_set:
+            for u in rows:
+                subtract(u, q, drive)
+                multiply(drive, pg, drive)
+                clip(drive, lo, hi, drive)
+                step1(m, d)
+                aref = d.efc_aref[:nj]
+                multiply(drive, b, drive)
+                add(aref, drive, aref)
+                step2(m, d)
+                clip(v, lo, hi, v)
+            if n > 0:
+                self._applied[:] = rows[-1]     # the targets in force (a lag would start from them)
+            return
+        tmp, applied, vg = self._tmp, self._applied, self._vgain
         lag = a < 1.0
         xfrc = self._xfrc_set
-        for i in range(n):
-            if rows is not None:
-                u = rows[i]
+        u = None
+        for u in rows:
             if lag:
-                subtract(u, applied, out=tmp)
-                multiply(tmp, a, out=tmp)
-                add(applied, tmp, out=applied)
-                subtract(applied, q, out=drive)
+                subtract(u, applied, tmp)
+                multiply(tmp, a, tmp)
+                add(applied, tmp, applied)
+                subtract(applied, q, drive)
             else:
-                subtract(u, q, out=drive)
-            multiply(drive, pg, out=drive)
+                subtract(u, q, drive)
+            multiply(drive, pg, drive)
             if vg != 0.0:
-                multiply(v, vg, out=tmp)
-                add(drive, tmp, out=drive)
-            clip(drive, -vmax, vmax, out=drive)
+                multiply(v, vg, tmp)
+                add(drive, tmp, drive)
+            clip(drive, lo, hi, drive)
             step1(m, d)
             aref = d.efc_aref[:nj]
-            multiply(drive, b, out=tmp)
-            add(aref, tmp, out=aref)
+            multiply(drive, b, tmp)
+            add(aref, tmp, aref)
             step2(m, d)
-            clip(v, -vmax, vmax, out=v)
+            clip(v, lo, hi, v)
             if xfrc:
                 self._clear_xfrc()
                 xfrc = False
-        if not lag and n > 0:
+        if not lag and u is not None:
             applied[:] = u          # the targets in force (a lag would start from them)
 
     def _advance_actuators(self, n: int, q_block) -> None:
@@ -294,6 +323,28 @@ class MuJoCoSim(SimEngine):
         if react_on_base:
             self._d.xfrc_applied[self._base, 3:6] -= m_world
         self._xfrc_set = True
+
+    # -- SimEngine: snapshots ---------------------------------------------------------
+    def snapshot(self) -> _Snapshot:
+        """The whole MjData (a copy: state, warm start, contacts and constraint forces of the last
+        step, warnings) and the engine's own state."""
+        return _Snapshot(self._m, copy.copy(self._d), self._py_state())
+
+    def restore(self, snap: _Snapshot) -> None:
+        """``mj_copyData`` of the snapshot into this engine's MjData (the views on it stay valid) and
+        the engine's own state: the same bytes as when the snapshot was taken."""
+        if not isinstance(snap, _Snapshot) or snap.model is not self._m:
+            raise ValueError("not a snapshot of this engine's model")
+        mujoco.mj_copyData(self._d, self._m, snap.data)
+        (self.time_s, self._steps, theta, phi, cmd, self._cmd_changed, applied, self._xfrc_set) = snap.state
+        self._theta, self._phi, self._cmd = theta.copy(), phi.copy(), cmd.copy()
+        if applied is not None:
+            self._applied[:] = applied
+
+    def _py_state(self) -> tuple:
+        applied = self._applied.copy() if self._position_mode else None
+        return (self.time_s, self._steps, self._theta.copy(), self._phi.copy(), self._cmd.copy(), self._cmd_changed,
+                applied, self._xfrc_set)
 
     # -- SimEngine: state ---------------------------------------------------------
     def _kinematics(self) -> None:
@@ -359,6 +410,31 @@ class MuJoCoSim(SimEngine):
         return SimSample(self.time_s, q[0:3].copy(), q[_XYZW], self._qvel[0:3].copy(), d.xpos[self._back].copy(),
                          contact, force, d.site_xpos[self._heel_sites], self.body_contact(contacts))
 
+    def sample_values(self) -> tuple[list, list, list, bool]:
+        """:meth:`sample` as plain values: the 25 floats gathered from MjData by one ``take``
+        (:func:`_sample_gather`), the limbs' contacts with :func:`mujoco.mj_contactForce`."""
+        m, d = self._m, self._d
+        mujoco.mj_kinematics(m, d)
+        row = self._sample_row
+        self._sample_src.take(self._sample_idx, None, row)
+        vals = row.tolist()
+        ncon = d.ncon
+        if ncon == 0:
+            return vals, [False, False, False, False], [0.0, 0.0, 0.0, 0.0], False
+        contact = [False, False, False, False]
+        force = [0.0, 0.0, 0.0, 0.0]
+        body = False
+        gm, f6, contact_force = self._geom_module_list, self._force6, mujoco.mj_contactForce
+        for i, (a, b) in enumerate(d.contact.geom[:ncon].tolist()):
+            j = gm[a] if gm[a] > gm[b] else gm[b]
+            if 0 <= j < 4:
+                contact_force(m, d, i, f6)
+                contact[j] = True
+                force[j] += float(f6[0])
+            elif j == -1 or j == M.B:
+                body = True
+        return vals, contact, force, body
+
     # -- rendering -------------------------------------------------------------------
     def render_rgb(self, width: int = 320, height: int = 240) -> np.ndarray:
         """(H, W, 3) uint8 frame from a camera following the robot (MuJoCo offscreen, else TinyRenderer).
@@ -419,6 +495,40 @@ class MuJoCoSim(SimEngine):
                 except Exception:
                     pass
         self._renderer = self._viewer = self._fallback = None
+
+
+class _Snapshot:
+    """A :meth:`MuJoCoSim.snapshot`: the model it belongs to, a copy of its MjData, the engine's state."""
+    __slots__ = ("model", "data", "state")
+
+    def __init__(self, model, data, state):
+        self.model, self.data, self.state = model, data, state
+
+
+def _sample_gather(d: mujoco.MjData, back: int, heel_sites) -> tuple[np.ndarray, np.ndarray]:
+    """(source, index) such that ``source.take(index)`` is the 25 values of :data:`SAMPLE_VALUES`
+    (base position, quaternion x, y, z, w, linear velocity, back coupler, heels) of ``d``'s state.
+
+    MjData keeps qpos, qvel, xpos and site_xpos in one buffer that lives as long as ``d`` (and stays
+    in place under mj_copyData), so ``source`` is one float64 view spanning the four arrays and
+    ``index`` the values' element offsets in it: one gather instead of five slices and copies.
+    Checked against the arrays themselves here.
+    """
+    arrays = (d.qpos, d.qvel, d.xpos, d.site_xpos)
+    addr = [a.__array_interface__["data"][0] for a in arrays]
+    lo = min(addr)
+    hi = max(p + a.nbytes for p, a in zip(addr, arrays))
+    if any((p - lo) % 8 for p in addr):
+        raise RuntimeError("MjData arrays are not float64-aligned to each other")
+    src = np.ctypeslib.as_array((ctypes.c_double * ((hi - lo) // 8)).from_address(lo))
+    q, v, x, s = ((p - lo) // 8 for p in addr)
+    idx = ([q + k for k in (0, 1, 2)] + [q + k for k in (4, 5, 6, 3)] + [v + k for k in (0, 1, 2)]
+           + [x + 3 * back + k for k in (0, 1, 2)] + [s + 3 * int(h) + k for h in heel_sites for k in (0, 1, 2)])
+    idx = np.array(idx, dtype=np.intp)
+    want = np.concatenate([d.qpos[0:3], d.qpos[_XYZW], d.qvel[0:3], d.xpos[back], d.site_xpos[heel_sites].ravel()])
+    if not np.array_equal(src.take(idx), want, equal_nan=True):
+        raise RuntimeError("MjData buffer layout not as expected")
+    return src, idx
 
 
 def _quat_wxyz_to_matrix(q) -> np.ndarray:

@@ -20,7 +20,8 @@ and at the end.
 Every sample is kept in ``TrialResult.trajectory`` (:class:`Trajectory`).
 
 Steps of :func:`run_trial`: :func:`plan_trial` (gait and command table),
-:func:`start_trial` (engine, start pose, settling), :func:`record_gait`
+:func:`start_trial` (engine, start pose, settling; a :class:`SettleCache` reuses settled
+states and engines between trials), :func:`record_gait`
 (the sample loop), :func:`trial_metrics` (the numbers below, from the
 trajectory).
 
@@ -94,6 +95,7 @@ explosion: speed above 20 m/s or the body more than 2 m up).
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import time
@@ -110,7 +112,7 @@ from soft_quad_gait.kinematics import UnreachableError
 
 from . import model as M
 from .config import SimConfig
-from .engine import SimEngine, SimError, make_engine
+from .engine import SAMPLE_VALUES, SimEngine, SimError, make_engine
 from .terrain import as_terrain
 
 SETTLE_S = 1.0
@@ -361,9 +363,79 @@ def plan_trial(params, duration_s: float, config: SimConfig | None, settle_s: fl
                      float(start_blend_s))
 
 
-def start_trial(plan: TrialPlan, sim_factory: Callable[[SimConfig], SimEngine] | None = None) -> SimEngine:
-    """The engine, with the robot released in the stance pose and settled for ``plan.n_settle`` steps."""
-    sim = (sim_factory or make_engine)(plan.config)
+class SettleCache:
+    """Settled starts and idle engines kept between the trials of one process (a sweep worker).
+
+    Every trial first settles ``settle_s`` holding the gait's stance pose, and trials with the same
+    config and stance pose settle alike: the stance pose depends on fewer parameters than a gait
+    (Table IV's 3845 runnable gaits have 122). With a cache, :func:`start_trial` keeps the engine's
+    :meth:`~soft_quad_sim.engine.SimEngine.snapshot` of the settled state per (config, stance pose,
+    settle steps) and the next such trial restores it instead of settling again; the engine itself
+    is kept for the next trial of the same config (a restore or a reset makes it new). The trial is
+    the same, bit for bit, as without the cache. Engines without snapshots (PyBullet) are built,
+    settled and closed per trial as without a cache. At most ``max_states`` settled states are kept
+    (least recently used first out; a MuJoCo state is about 0.6 MB).
+    """
+
+    def __init__(self, max_states: int = 256):
+        self.max_states = int(max_states)
+        self._states: collections.OrderedDict = collections.OrderedDict()
+        self._idle: dict = {}                # config key -> an engine not in use
+        self._no_snapshot: set = set()       # config keys of engines without snapshots
+        self.hits = self.misses = 0
+
+    @staticmethod
+    def config_key(cfg: SimConfig) -> str:
+        return repr(cfg.to_dict())
+
+    def start(self, plan: TrialPlan) -> SimEngine:
+        """The engine of ``plan.config`` with the robot settled in the plan's stance pose."""
+        cfg = plan.config
+        ck = self.config_key(cfg)
+        if ck in self._no_snapshot:
+            return _settled(make_engine(cfg), plan)
+        key = (ck, plan.stance_theta.tobytes(), plan.stance_phi.tobytes(), plan.n_settle)
+        sim = self._idle.pop(ck, None)
+        snap = self._states.get(key)
+        if snap is not None:
+            if sim is None:
+                sim = make_engine(cfg)
+            try:
+                sim.restore(snap)
+            except BaseException:
+                sim.close()
+                raise
+            self._states.move_to_end(key)
+            self.hits += 1
+            return sim
+        self.misses += 1
+        sim = _settled(sim if sim is not None else make_engine(cfg), plan)
+        snap = sim.snapshot()
+        if snap is None:
+            self._no_snapshot.add(ck)
+            return sim
+        self._states[key] = snap
+        while len(self._states) > self.max_states:
+            self._states.popitem(last=False)
+        return sim
+
+    def release(self, cfg: SimConfig, sim: SimEngine) -> None:
+        """Hand back the engine of a finished trial: kept for the next trial of ``cfg`` (or closed)."""
+        ck = self.config_key(cfg)
+        if ck in self._no_snapshot or ck in self._idle:
+            sim.close()
+            return
+        self._idle[ck] = sim
+
+    def clear(self) -> None:
+        """Forget the states and close the idle engines."""
+        for sim in self._idle.values():
+            sim.close()
+        self._idle.clear()
+        self._states.clear()
+
+
+def _settled(sim: SimEngine, plan: TrialPlan) -> SimEngine:
     try:
         sim.reset(plan.stance_theta, plan.stance_phi)
         sim.step(plan.n_settle)
@@ -371,6 +443,19 @@ def start_trial(plan: TrialPlan, sim_factory: Callable[[SimConfig], SimEngine] |
         sim.close()
         raise
     return sim
+
+
+def start_trial(plan: TrialPlan, sim_factory: Callable[[SimConfig], SimEngine] | None = None,
+                settle_cache: SettleCache | None = None) -> SimEngine:
+    """The engine, with the robot released in the stance pose and settled for ``plan.n_settle`` steps.
+
+    ``settle_cache``: a :class:`SettleCache` to take the engine and the settled state from (only
+    with the default engine factory); the caller then hands the engine back with
+    ``settle_cache.release`` instead of closing it.
+    """
+    if settle_cache is not None and sim_factory is None:
+        return settle_cache.start(plan)
+    return _settled((sim_factory or make_engine)(plan.config), plan)
 
 
 def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Trajectory, str, str, float | None]:
@@ -385,9 +470,10 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     if str(getattr(plan.gait.params, "gait", "")) == "crawl":
         fall_h = -math.inf      # a crawl rests on its belly by design: only the tilt criterion applies
     n_gait, every, q_cmd = plan.n_gait, plan.sample_steps, plan.q_cmd
-    # per sample: gait time, base_link and back coupler positions, yaw (unwrapped), roll, pitch, body
-    # height, contacts, forces, heels, body contact; the body centre follows from the positions at the end
-    t_l, pos_l, back_l, yaw_l, roll_l, pitch_l, h_l, contact_l, force_l, heel_l, body_l = ([] for _ in range(11))
+    # per sample: gait time, the engine's values (positions, orientation, velocity, heels:
+    # SimEngine.sample_values), yaw (unwrapped), roll, pitch, body height, contacts, forces, body
+    # contact; the arrays and the body centre are built at the end
+    t_l, vals_l, yaw_l, roll_l, pitch_l, h_l, contact_l, force_l, body_l = ([] for _ in range(9))
     outcome, msg, fell_t = "ok", "", None
     yaw_unwrapped = prev_yaw = None
     terrain = cfg.terrain
@@ -395,48 +481,48 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     slope = terrain.kind == "slope"
     tilt_max = cfg.fall_tilt_rad
     two_pi, pi = 2 * math.pi, math.pi
+    atan2, asin, sqrt, isfinite = math.atan2, math.asin, math.sqrt, math.isfinite
     # orientation relative to the ground plane: conj(tilt) * q
     tx, ty, tz, tw = terrain.tilt_quaternion()
-    step = sim.step_joint_targets
+    step, sample = sim.step_joint_targets, sim.sample_values
     k = 0
     while True:
-        s = sim.sample()
-        pos, orn, back = s.base_position, s.base_orientation, s.back_coupler_position
-        px, py, pz = pos.tolist()
-        o = orn.tolist()
-        bx, by, bz = back.tolist()
-        if not math.isfinite(px + py + pz + o[0] + o[1] + o[2] + o[3] + bx + by + bz):
+        vals, contact, force, body = sample()
+        px, py, pz, ox, oy, oz, ow, lx, ly, lz, bx, by, bz = vals[:13]
+        if not isfinite(px + py + pz + ox + oy + oz + ow + bx + by + bz):
             outcome, msg = "unstable", f"NaN state at t = {k * dt:.3f} s"
             break
-        lx, ly, lz = s.base_linear_velocity.tolist()
-        speed = math.sqrt(lx * lx + ly * ly + lz * lz)
+        speed = sqrt(lx * lx + ly * ly + lz * lz)
         if speed > MAX_SPEED_MPS or pz > MAX_HEIGHT_M:
             outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pz:.2f} m)"
             break
-        yaw, roll, pitch = yaw_roll_pitch(o)
+        # yaw_roll_pitch((ox, oy, oz, ow)), inlined
+        yaw = atan2(2 * (ow * oz + ox * oy), 1 - 2 * (oy * oy + oz * oz))
         if slope:
-            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), o))
+            _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), (ox, oy, oz, ow)))
+        else:
+            roll = atan2(2 * (ow * ox + oy * oz), 1 - 2 * (ox * ox + oy * oy))
+            sp = 2 * (ow * oy - oz * ox)
+            pitch = asin(-1.0 if sp < -1.0 else 1.0 if sp > 1.0 else sp)   # finite here
         if prev_yaw is None:
             yaw_unwrapped = yaw
         else:
             yaw_unwrapped += (yaw - prev_yaw + pi) % two_pi - pi
         prev_yaw = yaw
         if level:
-            h = min(pz, bz)
+            h = bz if bz < pz else pz      # min(pz, bz)
         else:
             g = terrain.height(np.array([px, bx]), np.array([py, by]))
             h = min(pz - g[0], bz - g[1])
         t_l.append(k * dt)
-        pos_l.append(pos)
-        back_l.append(back)
+        vals_l.append(vals)
         yaw_l.append(yaw_unwrapped)
         roll_l.append(roll)
         pitch_l.append(pitch)
         h_l.append(h)
-        contact_l.append(s.foot_contact)
-        force_l.append(s.foot_force)
-        heel_l.append(s.heel_positions)
-        body_l.append(s.body_contact)
+        contact_l.append(contact)
+        force_l.append(force)
+        body_l.append(body)
         if fell_t is None and (abs(roll) > tilt_max or abs(pitch) > tilt_max or h < fall_h):
             fell_t = k * dt
             if stop_on_fall:
@@ -457,10 +543,13 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
         outcome, msg = "fell", f"fell at t = {fell_t:.2f} s"
     if not t_l:
         return Trajectory.empty(), outcome, msg, fell_t
-    base = np.array(pos_l, dtype=float)
-    traj = Trajectory(np.array(t_l), 0.5 * (base + np.array(back_l, dtype=float)), np.array(yaw_l),
+    v = np.array(vals_l, dtype=float)
+    base = np.ascontiguousarray(v[:, SAMPLE_VALUES["base_position"]])
+    back = v[:, SAMPLE_VALUES["back_coupler_position"]]
+    heels = np.ascontiguousarray(v[:, SAMPLE_VALUES["heel_positions"]]).reshape(len(v), 4, 3)
+    traj = Trajectory(np.array(t_l), 0.5 * (base + back), np.array(yaw_l),
                       np.array(roll_l), np.array(pitch_l), np.array(h_l),
-                      np.array(contact_l, dtype=bool), np.array(force_l), np.array(heel_l),
+                      np.array(contact_l, dtype=bool), np.array(force_l, dtype=float), heels,
                       np.array(body_l, dtype=bool), base)
     return traj, outcome, msg, fell_t
 
@@ -537,7 +626,7 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
               stop_on_fall: bool = True, settle_s: float = SETTLE_S,
               start_blend_s: float = START_BLEND_S,
               sim_factory: Callable[[SimConfig], SimEngine] | None = None,
-              terrain=None) -> TrialResult:
+              terrain=None, settle_cache: SettleCache | None = None) -> TrialResult:
     """Run ``params`` (soft_quad_gait.gaits.GaitParams) for ``duration_s`` s; never raises for a bad gait.
 
     ``start_blend_s``: the gait's first ``start_blend_s`` seconds are cross-faded
@@ -549,6 +638,8 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
     ``terrain``: the ground (a :class:`soft_quad_sim.terrain.Terrain`, a
     mapping of its fields or a spec string such as ``"slope:0.17"``) in place
     of ``config.terrain``; a bad one gives outcome "invalid".
+    ``settle_cache``: a :class:`SettleCache` (a process that runs many trials, e.g. a sweep worker):
+    settled starts and engines are reused, with the same result; ignored with ``sim_factory``.
     """
     wall0 = time.perf_counter()
     if terrain is not None:
@@ -572,11 +663,17 @@ def run_trial(params, duration_s: float = 10.0, config: SimConfig | None = None,
         res.wall_time_s = time.perf_counter() - wall0
         return res
     res.sample_period_s = plan.sample_steps * plan.config.time_step_s
-    sim = start_trial(plan, sim_factory)
+    cache = settle_cache if sim_factory is None else None
+    sim = start_trial(plan, sim_factory, cache)
     try:
         traj, res.outcome, res.message, fell_t = record_gait(sim, plan, stop_on_fall)
         res.sim_time_s = sim.time_s
-    finally:
+    except BaseException:
+        sim.close()
+        raise
+    if cache is not None:
+        cache.release(plan.config, sim)
+    else:
         sim.close()
     res.fell = fell_t is not None and res.outcome != "unstable"
     res.fell_time_s = fell_t

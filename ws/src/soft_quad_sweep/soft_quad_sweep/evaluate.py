@@ -42,6 +42,31 @@ DEFAULT_SETTINGS = {
 _NOT_IN_KEY = ("objective_energy",)
 
 _TRIAL_FN_CACHE: dict[str, Callable] = {}
+#: trial functions that take ``settle_cache`` (soft_quad_sim.trial.run_trial does)
+_TAKES_CACHE: dict[Callable, bool] = {}
+_SETTLE_CACHE = None
+
+
+def settle_cache():
+    """This process's :class:`soft_quad_sim.trial.SettleCache`: a worker reuses settled starts and
+    engines between its trials (the same results; MuJoCo: about a tenth of a trial's steps saved)."""
+    global _SETTLE_CACHE
+    if _SETTLE_CACHE is None:
+        from soft_quad_sim.trial import SettleCache
+        _SETTLE_CACHE = SettleCache()
+    return _SETTLE_CACHE
+
+
+def _takes_settle_cache(fn: Callable) -> bool:
+    took = _TAKES_CACHE.get(fn)
+    if took is None:
+        import inspect
+        try:
+            took = "settle_cache" in inspect.signature(fn).parameters
+        except (TypeError, ValueError):
+            took = False
+        _TAKES_CACHE[fn] = took
+    return took
 
 
 def resolve_trial_fn(path: str | None) -> Callable:
@@ -138,7 +163,10 @@ def _run(point: dict, settings: dict) -> dict:
               "stop_on_fall": bool(settings["stop_on_fall"])}
     if settings.get("settle_s") is not None:
         kwargs["settle_s"] = float(settings["settle_s"])
-    res = resolve_trial_fn(settings.get("trial_fn"))(params, **kwargs)
+    fn = resolve_trial_fn(settings.get("trial_fn"))
+    if _takes_settle_cache(fn):
+        kwargs["settle_cache"] = settle_cache()
+    res = fn(params, **kwargs)
     out = trial_result_scalars(res)
     if settings.get("objective_energy") and out.get("outcome") == "ok":
         out.update(energy_metrics(params, out, float(settings["duration_s"])))
