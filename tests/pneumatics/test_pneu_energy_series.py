@@ -88,7 +88,8 @@ def test_step_series_without_droop_is_the_step_loop_bit_for_bit(dead, monkeypatc
 
     def run():
         m = SupplyModel(cfg)
-        out = [m.step_series(tg[:90], 0.01, ln[:90]), m.step_series(tg[90:], 0.01, ln[90:]), m.step_series(tg[:5], 0.01)]
+        out = [m.step_series(tg[:90], 0.01, ln[:90]), m.step_series(tg[90:], 0.01, ln[90:]),
+               m.step_series(tg[:5], 0.01)]
         s = m.state
         return [a.tolist() for pair in out for a in pair], (s.pma_pressure_pa.tolist(), s.supply_pressure_pa,
                                                              s.supply_flow_m3s, s.pma_volume_m3.tolist(), s.t_s)

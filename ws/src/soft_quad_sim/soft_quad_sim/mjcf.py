@@ -16,7 +16,8 @@ of the disc radius on the two distal discs of each limb and on every disc of
 the body module. PyBullet does not collide the links of one multibody with
 each other, so the robot's geoms collide with the floor only (contype 2 /
 conaffinity 1 against the floor's 1 / 2). The discs' visual cylinders do not
-collide.
+collide; the engine steps the model without them (``build_mjcf(cfg, visual=False)``)
+and draws with the full one.
 
 Ground: the terrain of ``SimConfig.terrain`` (:func:`terrain_geoms`, the
 PyBullet engine's ground as MuJoCo geoms: a plane, tilted for a slope; box
@@ -156,8 +157,13 @@ def terrain_geoms(cfg: SimConfig) -> list[str]:
     return out
 
 
-def build_mjcf(cfg: SimConfig) -> str:
-    """MJCF text of the quadruped on a floor (root body ``base_link`` = front coupler)."""
+def build_mjcf(cfg: SimConfig, visual: bool = True) -> str:
+    """MJCF text of the quadruped on a floor (root body ``base_link`` = front coupler).
+
+    ``visual=False`` leaves out the discs' visual cylinders (they neither collide nor carry mass:
+    the same dynamics, bit for bit, about 5 % fewer computations a step; the engine steps that model
+    and renders with the full one).
+    """
     cfg.validate()
     n = cfg.discs_per_module
     L, r = cfg.module_length_m, cfg.module_radius_m
@@ -225,8 +231,9 @@ def build_mjcf(cfg: SimConfig) -> str:
             axis = "1 0 0" if a == "x" else "0 1 0"
             lines.append(f'{ind}  <joint name="{name}_j{k}_{a}" type="hinge" axis="{axis}"{servo}/>')
             lines.append(f"{ind}  {inertial}")
-            lines.append(f'{ind}  <geom type="cylinder" pos="0 0 {seg / 2:.9g}" size="{r:.9g} {seg * 0.95 / 2:.9g}" '
-                         f'material="{mat}" group="1"/>')
+            if visual:
+                lines.append(f'{ind}  <geom type="cylinder" pos="0 0 {seg / 2:.9g}" '
+                             f'size="{r:.9g} {seg * 0.95 / 2:.9g}" material="{mat}" group="1"/>')
             if k in colliding:
                 zc = seg - r if (k == n - 1 and j != M.B) else seg / 2
                 lines.append(f'{ind}  <geom name="{name}_disc{k}_col" type="sphere" pos="0 0 {zc:.9g}" '

@@ -50,6 +50,10 @@ only if MUJOCO_GL is unset; ``osmesa`` also works where Mesa's OSMesa is
 installed). Where no context can be made, frames come from PyBullet's CPU
 TinyRenderer with the MuJoCo state copied into the same URDF
 (:attr:`MuJoCoSim.render_backend` says which), so GIFs work on any machine.
+The engine steps its model without the discs' visual cylinders (the same
+dynamics, fewer computations; ``build_mjcf(visual=False)``) and renders a copy
+of the full model posed from its state; with the viewer (``gui``) it steps the
+full model.
 """
 from __future__ import annotations
 
@@ -98,9 +102,10 @@ _BAD_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mj
                  int(mujoco.mjtWarning.mjWARN_BADQVEL))
 
 
-def compiled_model(cfg: SimConfig) -> mujoco.MjModel:
-    """The compiled MjModel of ``cfg``, cached per MJCF text (stepping does not modify an MjModel)."""
-    xml = build_mjcf(cfg)
+def compiled_model(cfg: SimConfig, visual: bool = True) -> mujoco.MjModel:
+    """The compiled MjModel of ``cfg`` (``visual``: with the discs' visual cylinders, see
+    :func:`soft_quad_sim.mjcf.build_mjcf`), cached per MJCF text (stepping does not modify an MjModel)."""
+    xml = build_mjcf(cfg, visual=visual)
     m = _MODEL_CACHE.get(xml)
     if m is None:
         if len(_MODEL_CACHE) >= 16:
@@ -119,8 +124,10 @@ class MuJoCoSim(SimEngine):
         super().__init__(config, gui)
         self._viewer = self._renderer = self._fallback = None
         cfg = self.config
-        self._m = m = compiled_model(cfg)
+        # stepped without the visual cylinders (the same dynamics), except under the viewer, which shows it
+        self._m = m = compiled_model(cfg, visual=self.gui)
         self._d = d = mujoco.MjData(m)
+        self._render_model = self._render_data = None
         names = self._joint_names
         nj = len(names)
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, nm) for nm in names]
@@ -458,16 +465,23 @@ class MuJoCoSim(SimEngine):
         return "tinyrenderer" if self._fallback is not None else "mujoco"
 
     def _render_mujoco(self, width: int, height: int) -> np.ndarray:
+        if self._render_model is None:
+            # the full model (visual cylinders), posed from the stepped model's state
+            self._render_model = compiled_model(self.config, visual=True)
+            self._render_data = mujoco.MjData(self._render_model)
+        rm, rd = self._render_model, self._render_data
+        rd.qpos[:] = self._d.qpos
+        mujoco.mj_forward(rm, rd)       # poses, lights and cameras of the state
         r = self._renderer
         if r is None or r.width != width or r.height != height:
             if r is not None:
                 r.close()
-            self._renderer = r = mujoco.Renderer(self._m, height=height, width=width)
+            self._renderer = r = mujoco.Renderer(rm, height=height, width=width)
             self._camera = cam = mujoco.MjvCamera()
             # PyBullet: yaw 30 deg puts the eye at +30 deg from -y; MuJoCo: azimuth of the view direction
             cam.distance, cam.azimuth, cam.elevation = 1.0, 30.0 + 90.0, -30.0
         self._camera.lookat[:] = self.centre_position()
-        r.update_scene(self._d, camera=self._camera)
+        r.update_scene(rd, camera=self._camera)
         return r.render().copy()
 
     # -- GUI ---------------------------------------------------------------------------

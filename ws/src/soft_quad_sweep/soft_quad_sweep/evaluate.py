@@ -17,6 +17,7 @@ holds (see soft_quad_sim.trial), so fallen gaits cost little.
 """
 from __future__ import annotations
 
+import gc
 import importlib
 import math
 import os
@@ -54,6 +55,9 @@ def settle_cache():
     if _SETTLE_CACHE is None:
         from soft_quad_sim.trial import SettleCache
         _SETTLE_CACHE = SettleCache()
+        # the modules and caches loaded by now live as long as the worker: out of the collector's
+        # scans (about 1 ms a trial of garbage collection otherwise)
+        gc.freeze()
     return _SETTLE_CACHE
 
 
@@ -166,7 +170,15 @@ def _run(point: dict, settings: dict) -> dict:
     fn = resolve_trial_fn(settings.get("trial_fn"))
     if _takes_settle_cache(fn):
         kwargs["settle_cache"] = settle_cache()
-    res = fn(params, **kwargs)
+    # a trial makes no reference cycles worth collecting while it runs (its lists are freed by
+    # reference counting); the collector runs again after it
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        res = fn(params, **kwargs)
+    finally:
+        if enabled:
+            gc.enable()
     out = trial_result_scalars(res)
     if settings.get("objective_energy") and out.get("outcome") == "ok":
         out.update(energy_metrics(params, out, float(settings["duration_s"])))
