@@ -54,3 +54,33 @@ def test_gif_frame_ms_is_milliseconds_in_gif_units():
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError):
             gif_frame_ms(bad)
+
+
+@pytest.mark.parametrize("terrain", ["flat", "slope:0.3,uphill_rad=0.7", "clutter"])
+def test_frames_match_tinyrenderers_own_ground(terrain):
+    """PyBulletSim.render_rgb draws the ground plane itself (TinyRenderer draws the rest): against
+    TinyRenderer's own frame of the same scene only pixels along the squares' edges differ."""
+    import pybullet as p
+
+    from soft_quad_sim.config import SimConfig
+    from soft_quad_sim.pybullet_engine import PyBulletSim
+    from soft_quad_sim.terrain import parse_spec
+
+    sim = PyBulletSim(SimConfig(terrain=parse_spec(terrain)) if terrain != "flat" else SimConfig())
+    try:
+        sim.step(60)
+        target = sim.centre_position()
+        view = p.computeViewMatrixFromYawPitchRoll(target.tolist(), 1.0, 30.0, -30.0, 0.0, 2,
+                                                   physicsClientId=sim._cid)
+        proj = p.computeProjectionMatrixFOV(60.0, 320 / 240, 0.05, 10.0, physicsClientId=sim._cid)
+        ref, seg = sim._tiny_frame(320, 240, view, proj)          # the plane drawn by TinyRenderer
+        assert (seg == sim._plane).mean() > 0.5                    # the plane fills most of the frame
+        ours = sim.render_rgb(320, 240)
+        again = sim.render_rgb(320, 240)
+    finally:
+        sim.close()
+    differ = (ours != ref).any(axis=2)
+    assert differ.mean() < 0.05, differ.mean()
+    assert np.array_equal(ours, again)
+    # where they agree on the plane, both squares' colours are seen
+    assert len({tuple(c) for c in ours[~differ & (seg == sim._plane)].reshape(-1, 3)}) == 2

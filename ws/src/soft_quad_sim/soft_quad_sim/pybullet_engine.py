@@ -65,7 +65,7 @@ import numpy as np
 
 from . import model as M
 from .config import SimConfig
-from .engine import SimEngine, SimError, SimSample, check_render_size
+from .engine import SimEngine, SimError, SimSample, check_render_size, quat_to_matrix
 
 _N_SIM = 0
 
@@ -188,6 +188,7 @@ class PyBulletSim(SimEngine):
         self._k = cfg.bending_stiffness_nm_per_rad / w
         self._c = cfg.module_damping_nms_per_rad / w
         self._pending_torques = []
+        self._plane_colours = None      # sampled at the first headless frame (render_rgb)
         self.reset()
 
     def _build_ground(self) -> list[int]:
@@ -418,15 +419,44 @@ class PyBulletSim(SimEngine):
         """(H, W, 3) uint8 frame from a camera following the robot (TinyRenderer, headless).
 
         The camera looks at ``target`` (default: the body centre) from 1 m, yaw 30 deg, pitch -30 deg.
+
+        The checkered ground plane is drawn here, not by TinyRenderer: rasterising the plane that fills
+        most of the frame is about 90 % of TinyRenderer's time (28 ms of a 320 x 240 frame against 2 ms
+        without it). Headless, the plane's visual is made transparent and each frame is TinyRenderer's
+        picture of everything else (robot, boxes, heightfield) over :func:`_plane_image`: the plane cut
+        by the camera's frustum, 1 m squares in the plane's own frame as Bullet textures it, in the two
+        colours TinyRenderer gives it (sampled from one full TinyRenderer frame, the first time), white
+        beyond. Against TinyRenderer's own frame it differs only along the squares' edges (about 3 % of
+        the pixels, sub-pixel placement). With the GUI the plane is left to the GUI.
         """
         p, c = self._p, self._cid
         width, height = check_render_size(width, height)
         target = self.centre_position() if target is None else np.asarray(target, dtype=float)
         view = p.computeViewMatrixFromYawPitchRoll(target.tolist(), 1.0, 30.0, -30.0, 0.0, 2, physicsClientId=c)
         proj = p.computeProjectionMatrixFOV(60.0, width / height, 0.05, 10.0, physicsClientId=c)
-        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=c)
+        if self.gui:
+            return self._tiny_frame(width, height, view, proj)[0]
+        if self._plane_colours is None:
+            rgb, seg = self._tiny_frame(width, height, view, proj)      # the plane still visible
+            self._plane_colours = _sample_plane_colours(rgb, seg, self._plane, self._plane_frame(),
+                                                        view, proj)
+            p.changeVisualShape(self._plane, -1, rgbaColor=[1, 1, 1, 0], physicsClientId=c)
+        rgb, seg = self._tiny_frame(width, height, view, proj)
+        out = _plane_image(view, proj, width, height, self._plane_frame(), self._plane_colours)
+        np.copyto(out, rgb, where=(seg >= 0)[:, :, None])
+        return out
+
+    def _tiny_frame(self, width, height, view, proj) -> tuple[np.ndarray, np.ndarray]:
+        """TinyRenderer's (H, W, 3) uint8 RGB and (H, W) segmentation (body id, -1 where nothing is drawn)."""
+        p = self._p
+        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=self._cid)
         rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
-        return rgba[:, :, :3].copy()
+        return rgba[:, :, :3].copy(), np.reshape(np.asarray(img[4], dtype=np.int64), (height, width))
+
+    def _plane_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """(origin, 3x3 rotation: columns = the plane's x, y, normal) of the ground plane body in the world."""
+        pos, orn = self._p.getBasePositionAndOrientation(self._plane, physicsClientId=self._cid)
+        return np.asarray(pos, dtype=float), quat_to_matrix(orn)
 
     def set_state(self, position, orientation, q) -> None:
         """Pose the robot (base position, quaternion x, y, z, w, 40 joint angles) at rest, without stepping.
@@ -446,3 +476,78 @@ class PyBulletSim(SimEngine):
             except Exception:
                 pass
             self._closed = True
+
+
+#: the plane's colours where no TinyRenderer frame could be sampled (flat floor, default light): the two
+#: squares of Bullet's checker texture as TinyRenderer shades them
+_PLANE_COLOURS_FLAT = np.array([[138, 158, 191], [202, 202, 191]], dtype=np.uint8)
+#: what TinyRenderer draws where no body is (the far clip plane is 10 m away)
+_SKY_RGB = np.array([255, 255, 255], dtype=np.uint8)
+#: pixel centres in normalised device coordinates, per (width, height): x (1, W) and y (H, 1), float32
+_NDC_CACHE: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _ndc(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    xy = _NDC_CACHE.get((width, height))
+    if xy is None:
+        x = ((np.arange(width) + 0.5) / width * 2.0 - 1.0).astype(np.float32)[None, :]
+        y = (1.0 - (np.arange(height) + 0.5) / height * 2.0).astype(np.float32)[:, None]
+        xy = _NDC_CACHE[(width, height)] = (x, y)
+    return xy
+
+
+def _plane_parity(view, proj, width: int, height: int, frame) -> np.ndarray:
+    """(H, W) int8: 0 / 1 = the checker square of the ground plane seen at each pixel (1 m squares in
+    the plane's frame, parity of floor(x) + floor(y)), -1 = the ray misses the plane inside the frustum.
+
+    The camera ray of a pixel centre (x, y in normalised device coordinates) is
+    d = (x / P[0, 0], y / P[1, 1], -1) in the camera frame (a symmetric perspective projection P, as
+    PyBullet's computeProjectionMatrixFOV gives), so its depth along it is its parameter t; the plane
+    n . (c + t R d - o) = 0 is hit at t = n . (o - c) / (n . R d), drawn for near <= t <= far.
+    Everything per pixel is an affine function of x and y, evaluated on (H, W) arrays.
+    """
+    origin, rot = frame
+    P = np.asarray(proj, dtype=float).reshape(4, 4).T        # PyBullet's matrices: column-major lists
+    V = np.asarray(view, dtype=float).reshape(4, 4).T
+    near, far = P[2, 3] / (P[2, 2] - 1.0), P[2, 3] / (P[2, 2] + 1.0)
+    r_wc = V[:3, :3].T                                        # camera -> world rotation
+    cam = -r_wc @ V[:3, 3]
+    x, y = _ndc(width, height)
+    # world components of d along the plane's axes e_x, e_y and normal n: a x / P00 + b y / P11 - c
+    axes = rot.T @ r_wc                                       # rows: e_x, e_y, n in the camera frame
+    k = axes[:, 0] / P[0, 0], axes[:, 1] / P[1, 1], -axes[:, 2]
+    dn = np.float32(k[0][2]) * x + (np.float32(k[1][2]) * y + np.float32(k[2][2]))
+    rel = rot.T @ (cam - origin)                              # the camera in the plane's frame
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.float32(-rel[2]) / dn
+    hit = (t >= near) & (t <= far)
+    lx = np.floor(np.float32(rel[0]) + t * (np.float32(k[0][0]) * x + (np.float32(k[1][0]) * y + np.float32(k[2][0]))))
+    ly = np.floor(np.float32(rel[1]) + t * (np.float32(k[0][1]) * x + (np.float32(k[1][1]) * y + np.float32(k[2][1]))))
+    lx += ly
+    par = np.where(hit, np.remainder(np.nan_to_num(lx, nan=0.0, posinf=0.0, neginf=0.0), 2.0), -1.0)
+    return par.astype(np.int8)
+
+
+def _plane_image(view, proj, width: int, height: int, frame, colours) -> np.ndarray:
+    """(H, W, 3) uint8: the checkered ground plane as TinyRenderer draws it, white where it is not seen."""
+    lut = np.empty((3, 3), dtype=np.uint8)
+    lut[0], lut[1], lut[2] = colours[0], colours[1], _SKY_RGB
+    par = _plane_parity(view, proj, width, height, frame)
+    return lut[par]          # -1 -> the last row: the sky
+
+
+def _sample_plane_colours(rgb, seg, plane_id: int, frame, view, proj) -> np.ndarray:
+    """The two colours of the plane's squares in a TinyRenderer frame (median over the pixels where
+    the plane is drawn, away from the squares' edges); the flat-floor colours if too few are seen."""
+    h, w = seg.shape
+    par = _plane_parity(view, proj, w, h, frame)
+    # away from edges: the parity of the 4-neighbours agrees
+    inner = np.zeros_like(par, dtype=bool)
+    inner[1:-1, 1:-1] = ((par[1:-1, 1:-1] == par[:-2, 1:-1]) & (par[1:-1, 1:-1] == par[2:, 1:-1])
+                         & (par[1:-1, 1:-1] == par[1:-1, :-2]) & (par[1:-1, 1:-1] == par[1:-1, 2:]))
+    out = _PLANE_COLOURS_FLAT.copy()
+    for k in (0, 1):
+        sel = inner & (par == k) & (seg == plane_id)
+        if sel.sum() >= 50:
+            out[k] = np.median(rgb[sel], axis=0).astype(np.uint8)
+    return out
