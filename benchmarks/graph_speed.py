@@ -21,7 +21,11 @@ printed: where the sim's wall time goes per controller period (10 ms of sim
 time), and the hand-off: ``/clock`` published by the sim -> received by the
 generator -> its samples published -> received by the sim, with how far
 ahead of the sim's time the samples arrived and how often the sim had to
-wait. ROS_DOMAIN_ID defaults to 39, discovery to localhost.
+wait. Before and after the runs it measures the sim alone in the same minutes (the
+best trot, ``run_trial`` for 10 s of PyBullet in a process of its own): the
+host's speed varies during a day by tens of percent, and the ratio of the
+graph's factor to the sim alone's is the figure that carries over between
+measurements. ROS_DOMAIN_ID defaults to 39, discovery to localhost.
 """
 from __future__ import annotations
 
@@ -59,6 +63,28 @@ def run(repo: Path, out: Path, duration: float, fast: bool, video: bool, trace: 
     m = re.search(r"lockstep profile: (\{.*\})", (out / "graph.log").read_text())
     r["profile"] = json.loads(m.group(1)) if m else None
     return r
+
+
+_SIM_ALONE = """
+import json, time
+from soft_quad_gait.gaits import PAPER_BEST_TROT
+from soft_quad_sim.config import SimConfig
+from soft_quad_sim.trial import run_trial
+t0, c0 = time.perf_counter(), time.process_time()
+r = run_trial(PAPER_BEST_TROT, duration_s=10.0, stop_on_fall=False, config=SimConfig())
+print(json.dumps({"wall_rtf": r.sim_time_s / (time.perf_counter() - t0),
+                  "cpu_rtf": r.sim_time_s / (time.process_time() - c0)}))
+"""
+
+
+def sim_alone(repo: Path) -> dict | None:
+    """Real-time and CPU-time factor of the PyBullet sim alone (trial API, best trot, 10 s), in a new process."""
+    cmd = f'source "{repo}/scripts/env.sh" >/dev/null 2>&1 && exec python -c "$0"'
+    p = subprocess.run(["bash", "-c", cmd, _SIM_ALONE], capture_output=True, text=True, timeout=300)
+    try:
+        return json.loads(p.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return None
 
 
 def pair(repo, root, name, short, long, fast, video, trace_long=False) -> dict:
@@ -132,11 +158,13 @@ def main() -> int:
     load0 = os.getloadavg()
     helptext = subprocess.run(["bash", str(args.repo / "scripts" / "run.sh"), "--help"], capture_output=True,
                               text=True).stdout
+    alone = [sim_alone(args.repo)]
     pairs = [pair(args.repo, root, "fast", *args.fast, fast=True, video=False, trace_long="--trace" in helptext)]
     if args.video:
         pairs.append(pair(args.repo, root, "fast_video", *args.fast, fast=True, video=True))
     if args.realtime[1] > args.realtime[0] > 0:
         pairs.append(pair(args.repo, root, "realtime", *args.realtime, fast=False, video=False))
+    alone.append(sim_alone(args.repo))
     load1 = os.getloadavg()
 
     print(f"graph_speed: {args.repo} (load average {load0[0]:.1f} before, {load1[0]:.1f} after; "
@@ -157,6 +185,14 @@ def main() -> int:
             after = tb["total_wall_s"] - tb["startup_wall_s"] - tb["run_wall_s"]
             print(f"  {'':12s} long run: start-up {tb['startup_wall_s']:.1f} s, graph {tb['run_wall_s']:.1f} s, "
                   f"stop + summary + plots {after:.1f} s")
+    alone = [a for a in alone if a]
+    if alone:
+        w = float(np.mean([a["wall_rtf"] for a in alone]))
+        print("\nthe PyBullet sim alone (run_trial, best trot, 10 s; before / after): "
+              + " / ".join(f"{a['wall_rtf']:.1f}x wall, {a['cpu_rtf']:.1f}x CPU" for a in alone))
+        g = pairs[0]["graph_marginal_rtf"]
+        if g:
+            print(f"  --fast graph marginal / sim alone (wall, mean): {g / w:.2f}")
     fast = pairs[0]["long"]
     cpu = fast["timing"].get("cpu_s_per_sim_s")
     if cpu:
