@@ -26,8 +26,8 @@ def test_robot_description_and_tf(ros_domain, rclpy_context, procs):
     ex.add_node(node)
     spin = lambda dt: ex.spin_once(timeout_sec=dt)  # noqa: E731
     tf, odom, desc = [], [], []
-    node.create_subscription(TFMessage, "/tf", tf.append, 100)
-    node.create_subscription(Odometry, "odom", odom.append, 100)
+    node.create_subscription(TFMessage, "/tf", tf.append, 1000)
+    node.create_subscription(Odometry, "odom", odom.append, 1000)     # deep queues: a slow probe loses none
     try:
         assert sqtest.wait_for(lambda: len(tf) >= 20, timeout=90, spin=spin), procs.output(sim)
         # joins late: the description was published once, at start-up
@@ -52,10 +52,15 @@ def test_robot_description_and_tf(ros_domain, rclpy_context, procs):
         assert all(abs(g - 1 / 30) < 1e-6 for g in gaps[1:]), gaps
         odom_stamps = {o.header.stamp.sec * 10**9 + o.header.stamp.nanosec for o in odom}
         tf_stamps = [x.transforms[0].header.stamp.sec * 10**9 + x.transforms[0].header.stamp.nanosec for x in tf]
-        assert set(tf_stamps[-10:-3]) <= odom_stamps      # (the newest odom may still be on its way)
+        # every /tf stamp within the odometry received so far is an odometry stamp (a probe that lags
+        # takes one message per topic and turn, so its /tf, at half odom's rate, runs ahead of its odom)
+        seen = [t for t in tf_stamps if min(odom_stamps) <= t <= max(odom_stamps)]
+        assert len(seen) >= 10, (len(seen), len(tf_stamps))
+        assert set(seen) <= odom_stamps
         # odom -> base_link is the odometry pose
-        o = next(o for o in odom if o.header.stamp == tf[-5].transforms[0].header.stamp)
-        tr = tf[-5].transforms[0].transform.translation
+        last = tf[tf_stamps.index(seen[-1])]
+        o = next(o for o in odom if o.header.stamp == last.transforms[0].header.stamp)
+        tr = last.transforms[0].transform.translation
         assert abs(tr.x - o.pose.pose.position.x) < 1e-12 and abs(tr.z - o.pose.pose.position.z) < 1e-12
         # a disc's transform in its parent's frame is one disc length long
         d = next(t for t in m.transforms if t.child_frame_id == "FR_disc3").transform.translation
