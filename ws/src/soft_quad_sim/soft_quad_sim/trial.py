@@ -481,7 +481,7 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
     slope = terrain.kind == "slope"
     tilt_max = cfg.fall_tilt_rad
     two_pi, pi = 2 * math.pi, math.pi
-    atan2, asin, sqrt, isfinite = math.atan2, math.asin, math.sqrt, math.isfinite
+    sqrt, isfinite = math.sqrt, math.isfinite
     # orientation relative to the ground plane: conj(tilt) * q
     tx, ty, tz, tw = terrain.tilt_quaternion()
     step, sample = sim.step_joint_targets, sim.sample_values
@@ -496,21 +496,16 @@ def record_gait(sim: SimEngine, plan: TrialPlan, stop_on_fall: bool) -> tuple[Tr
         if speed > MAX_SPEED_MPS or pz > MAX_HEIGHT_M:
             outcome, msg = "unstable", f"explosion at t = {k * dt:.3f} s (|v| = {speed:.1f} m/s, z = {pz:.2f} m)"
             break
-        # yaw_roll_pitch((ox, oy, oz, ow)), inlined
-        yaw = atan2(2 * (ow * oz + ox * oy), 1 - 2 * (oy * oy + oz * oz))
+        yaw, roll, pitch = yaw_roll_pitch((ox, oy, oz, ow))
         if slope:
             _, roll, pitch = yaw_roll_pitch(_quat_mul((-tx, -ty, -tz, tw), (ox, oy, oz, ow)))
-        else:
-            roll = atan2(2 * (ow * ox + oy * oz), 1 - 2 * (ox * ox + oy * oy))
-            sp = 2 * (ow * oy - oz * ox)
-            pitch = asin(-1.0 if sp < -1.0 else 1.0 if sp > 1.0 else sp)   # finite here
         if prev_yaw is None:
             yaw_unwrapped = yaw
         else:
             yaw_unwrapped += (yaw - prev_yaw + pi) % two_pi - pi
         prev_yaw = yaw
         if level:
-            h = bz if bz < pz else pz      # min(pz, bz)
+            h = min(pz, bz)
         else:
             g = terrain.height(np.array([px, bx]), np.array([py, by]))
             h = min(pz - g[0], bz - g[1])
