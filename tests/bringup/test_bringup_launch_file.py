@@ -7,6 +7,8 @@ installed: executables, parameter files, and that every parameter the graph sets
 parameter of its node."""
 import ast
 import importlib.util
+import os
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -161,3 +163,36 @@ def test_graph_arguments_are_checked():
         sim_graph.parse_value("metadata", "a=1")
     assert sim_graph.parse_value("frequency_hz", "") is None
     assert sim_graph.parse_value("bag", "") == ""
+
+
+def test_graph_env_names_the_installed_fastdds_profile_unless_the_user_set_one(tmp_path):
+    profile = _share("soft_quad_bringup") / "config" / sim_graph.FASTDDS_PROFILE
+    assert profile.is_file(), f"{profile}: installed with the package"
+    env = sim_graph.graph_env(_share, environ={})
+    assert env == {**sim_graph.ENV, **dict.fromkeys(sim_graph.FASTDDS_PROFILE_VARS, str(profile))}
+    # every node gets it (here too, unless this shell names a profile of its own)
+    if not any(v in os.environ for v in sim_graph.FASTDDS_PROFILE_VARS):
+        for spec in sim_graph.nodes(share=_share):
+            assert spec.env[sim_graph.FASTDDS_PROFILE_VARS[0]] == str(profile), spec.name
+    # the user's own profile (either variable) and explicit settings win
+    for var in sim_graph.FASTDDS_PROFILE_VARS:
+        mine = {var: "/home/me/my_dds.xml", "RMW_FASTRTPS_PUBLICATION_MODE": "ASYNCHRONOUS"}
+        assert sim_graph.graph_env(_share, environ=mine) == {}
+    # not installed (a share folder without the file, or no package): no profile, no error
+    assert sim_graph.graph_env(lambda pkg: tmp_path, environ={}) == sim_graph.ENV
+
+    def missing(pkg):
+        raise LookupError(pkg)
+    assert sim_graph.graph_env(missing, environ={}) == sim_graph.ENV
+
+
+def test_fastdds_profile_is_accepted_by_fast_dds(ros_domain):
+    """Fast DDS reports a profile it cannot parse on stderr and goes on with its defaults: the
+    installed one must parse (a node with a reliable publisher starts and stops with it)."""
+    profile = _share("soft_quad_bringup") / "config" / sim_graph.FASTDDS_PROFILE
+    code = ("import rclpy; from std_msgs.msg import String; rclpy.init(); n = rclpy.create_node('p');"
+            " n.create_publisher(String, 't', 10); n.destroy_node(); rclpy.shutdown(); print('up')")
+    env = {**os.environ, **dict.fromkeys(sim_graph.FASTDDS_PROFILE_VARS, str(profile))}
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "up" in p.stdout, p.stderr
+    assert "XMLPARSER" not in p.stderr and "Error" not in p.stderr, p.stderr

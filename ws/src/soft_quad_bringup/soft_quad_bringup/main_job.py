@@ -601,6 +601,8 @@ def main(argv=None) -> int:
         print(f"error: {e}\n(run scripts/setup.sh and source scripts/env.sh)", file=sys.stderr)
         return 2
     runner = GraphRunner(specs, log_path=out_dir / "graph.log", echo=args.verbose)
+    # this process's own participant (the clock watcher) on the graph's middleware settings too
+    os.environ.update(sim_graph.graph_env())
     watcher = SimClockWatcher()
     runner.install_signal_handlers()
     status = "error"

@@ -40,6 +40,11 @@ ENERGY_RATE_HZ = 10.0
 #: publishing thread, no hand-off to a background thread): measured on the 2-core machine, the
 #: graph's CPU per simulated second is about 0.34 s with it and 0.5 s without; an explicit setting wins
 ENV = {"RMW_FASTRTPS_PUBLICATION_MODE": "SYNCHRONOUS"}
+#: Fast DDS XML profile of the graph (``share/soft_quad_bringup/config/fastdds.xml``): announcement and
+#: heartbeat periods that let the nodes find each other and stop quickly (the file says why); the
+#: variables that name it (Fast DDS 2, as in Jazzy, and Fast DDS 3). A user's own profile file wins.
+FASTDDS_PROFILE = "fastdds.xml"
+FASTDDS_PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
 @dataclass(frozen=True)
@@ -215,6 +220,23 @@ def config_file(package: str, node: str, share: Callable[[str], Path] = _share) 
     return share(package) / "config" / f"{node}.yaml"
 
 
+def graph_env(share: Callable[[str], Path] = _share, environ=None) -> dict[str, str]:
+    """The environment the graph's nodes get on top of their parent's: :data:`ENV` and the Fast DDS
+    profile (:data:`FASTDDS_PROFILE`), each only where ``environ`` (default ``os.environ``) does not
+    set it already; the profile also not when either of its variables is set, or when the file is
+    not installed."""
+    environ = os.environ if environ is None else environ
+    env = {k: v for k, v in ENV.items() if k not in environ}
+    if not any(k in environ for k in FASTDDS_PROFILE_VARS):
+        try:
+            f = share("soft_quad_bringup") / "config" / FASTDDS_PROFILE
+        except (LookupError, ValueError):     # not installed (ament_index raises PackageNotFoundError)
+            f = None
+        if f is not None and f.is_file():
+            env.update(dict.fromkeys(FASTDDS_PROFILE_VARS, str(f)))
+    return env
+
+
 def nodes(values: dict | None = None, share: Callable[[str], Path] = _share) -> list[NodeSpec]:
     """The graph's nodes for these argument values, as runnable specs (start order).
 
@@ -223,6 +245,7 @@ def nodes(values: dict | None = None, share: Callable[[str], Path] = _share) -> 
     """
     v = resolve(values)
     started = [d for d in GRAPH if d.when is None or v[d.when]]
+    env = graph_env(share)
     specs = []
     for d in started:
         params: dict = {}
@@ -237,7 +260,6 @@ def nodes(values: dict | None = None, share: Callable[[str], Path] = _share) -> 
             if v[aname] is not None:
                 params[pname] = v[aname]
         f = config_file(d.package, d.name, share)
-        env = {k: val for k, val in ENV.items() if k not in os.environ}
         specs.append(NodeSpec(d.name, d.package, d.executable, param_files=[f] if f.is_file() else [],
-                              params=params, remaps=dict(d.remaps), env=env))
+                              params=params, remaps=dict(d.remaps), env=dict(env)))
     return specs
