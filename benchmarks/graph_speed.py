@@ -182,9 +182,10 @@ def main() -> int:
               + (f"{g:7.3f}x" if g else f"{'n/a':>8s}") + (f"{inrun:13.3f}x" if inrun else f"{'n/a':>14s}"))
         tb = b["timing"]
         if "run_wall_s" in tb:
-            after = tb["total_wall_s"] - tb["startup_wall_s"] - tb["run_wall_s"]
+            stop = tb["total_wall_s"] - tb["startup_wall_s"] - tb["run_wall_s"]
+            rest = b["wall_s"] - tb["total_wall_s"]
             print(f"  {'':12s} long run: start-up {tb['startup_wall_s']:.1f} s, graph {tb['run_wall_s']:.1f} s, "
-                  f"stop + summary + plots {after:.1f} s")
+                  f"drain + stop {stop:.1f} s, the rest (set-up check, summary, plots) {rest:.1f} s")
     alone = [a for a in alone if a]
     if alone:
         w = float(np.mean([a["wall_rtf"] for a in alone]))
