@@ -222,8 +222,9 @@ class GraphRunner:
         The first node started (the graph's sink: the recorder, when there is one) stops last,
         after every other node has exited, so that it still acknowledges what they send while they
         shut down. The others are signalled together (in reverse start order) and waited for
-        together: each waits for its own readers' acknowledgements, and one after the other they
-        cost about a second each.
+        together: each waits for its own readers' acknowledgements, which come at the writers'
+        next heartbeat (0.1 s apart with the graph's Fast DDS profile, 3 s with Fast DDS's
+        default), so one after the other they would add up.
         """
         codes = {}
         if len(self.procs) > 1:
