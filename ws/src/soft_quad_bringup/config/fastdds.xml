@@ -6,11 +6,11 @@
   only these timings come from here:
 
   * leaseAnnouncement 0.5 s (Fast DDS: 3 s): a participant that came up after another's initial
-    announcements is found at the next periodic one. With 3 s the recorder found the sim's
-    publishers up to 3 s after the sim was ready, and every run started that much later.
+    announcements is found at the next periodic one. With 3 s the recorder finds the sim's
+    publishers up to 3 s after the sim is ready, and every run starts that much later.
   * heartbeatPeriod 0.1 s (Fast DDS: 3 s): a stopping node waits until its reliable subscribers have
     acknowledged what it sent (soft_quad_core.rosnode.wait_for_acknowledgements), and a subscriber
-    acknowledges on the writer's next heartbeat. With 3 s every node took 0.5-1.9 s to exit.
+    acknowledges on the writer's next heartbeat. With 3 s every node takes 0.5-1.9 s to exit.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="soft_quad_participant" is_default_profile="true">
